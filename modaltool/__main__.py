@@ -1,0 +1,4 @@
+"""``python -m modaltool``."""
+from .cli import run
+
+run()

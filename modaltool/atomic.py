@@ -1,0 +1,65 @@
+"""Safe output: write to a temporary file beside the target, then rename.
+
+A failed run leaves the old file or nothing, never half a file; an output path equal to an input
+is refused.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+from .errors import InputError
+
+__all__ = ["atomic_output", "check_output_path"]
+
+
+def check_output_path(out, inputs=()) -> Path:
+    """Refuse an output path that is one of the inputs or a directory; return it as a Path."""
+    out = Path(out)
+    for p in inputs:
+        try:
+            if Path(p).exists() and out.exists() and os.path.samefile(out, p):
+                raise InputError("output path is also an input", file=out,
+                                 hint="write the output to another file")
+        except OSError:
+            continue
+        if Path(p).resolve() == out.resolve():
+            raise InputError("output path is also an input", file=out,
+                             hint="write the output to another file")
+    if out.is_dir():
+        raise InputError("output path is a directory", file=out, hint="give a file name")
+    if not out.parent.exists() and str(out.parent) not in ("", "."):
+        raise InputError("output folder does not exist", file=out, hint="create it first")
+    return out
+
+
+@contextlib.contextmanager
+def atomic_output(out, inputs=()):
+    """Context manager yielding a temporary path; on success it replaces ``out``.
+
+    Parameters
+    ----------
+    out : path-like
+        Final output path.
+    inputs : sequence of path-like
+        Input paths the output must not be.
+
+    Yields
+    ------
+    pathlib.Path
+        Temporary file in the same folder (same suffix, so writers that sniff it still work).
+    """
+    out = check_output_path(out, inputs)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp" + out.suffix,
+                               dir=out.parent if str(out.parent) else ".")
+    os.close(fd)
+    tmp = Path(tmp)
+    try:
+        yield tmp
+        os.replace(tmp, out)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
