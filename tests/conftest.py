@@ -1,0 +1,46 @@
+"""Shared fixtures: small modal models with known answers (lead-owned; add io-specific fixtures
+in your own test modules)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from modaltool.capture import Channel
+from modaltool.modal import ModalModel, Mode
+
+TRIAX = ("tcp:+X", "tcp:+Y", "tcp:+Z")
+
+
+def triax_outputs():
+    """Tri-axial accelerometer channels at the TCP."""
+    return tuple(Channel.from_name(n, "acceleration") for n in TRIAX)
+
+
+def hammer(direction="+X", point="tcp"):
+    """Hammer channel at ``point`` along ``direction``."""
+    return (Channel("", point, direction, "force"),)
+
+
+def kr16_like() -> ModalModel:
+    """Four proportionally damped modes of a KR 16-class arm at the TCP (hammer +X)."""
+    modes = [Mode(15.0, 0.05, shape=[0.3, 0.1, 0.05]),
+             Mode(23.5, 0.03, shape=[0.05, 0.28, 0.1]),
+             Mode(41.0, 0.02, shape=[0.22, -0.06, 0.2]),
+             Mode(78.0, 0.015, shape=[0.1, 0.12, -0.25])]
+    return ModalModel(modes, triax_outputs(), hammer())
+
+
+def sdof(f=20.0, zeta=0.02, m=4.0) -> ModalModel:
+    """One mode of modal mass ``m`` kg, measured at the driving point."""
+    out = (Channel.from_name("tcp:+X", "acceleration"),)
+    return ModalModel([Mode(f, zeta, shape=[1 / np.sqrt(m)])], out, hammer())
+
+
+@pytest.fixture
+def kr16_model():
+    return kr16_like()
+
+
+@pytest.fixture
+def sdof_model():
+    return sdof()
