@@ -14,7 +14,7 @@ from .capture import Channel, readonly
 from .errors import InputError
 from .units import FRF_FORMS, convert_frf_form
 
-__all__ = ["FRFSet", "ESTIMATORS"]
+__all__ = ["FRFSet", "ESTIMATORS", "estimate_frf", "spectra_to_frf", "excited_band"]
 
 #: estimator name -> formula, as written in outputs
 ESTIMATORS = {
@@ -141,3 +141,212 @@ class FRFSet:
                              hint="choose a band inside the measured range")
         return replace(self, frequency=self.frequency[sel], H=self.H[..., sel],
                        coherence=self.coherence[..., sel])
+
+
+#: quantity of a response channel -> power of jω that takes it to acceleration
+_TO_ACCEL = {"acceleration": 0, "velocity": 1, "displacement": 2}
+
+
+def spectra_to_frf(Gff, Gxx, Gfx, estimator: str = "H1"):
+    """FRF and ordinary coherence from averaged auto- and cross-spectra.
+
+    Parameters
+    ----------
+    Gff : ndarray, shape (n_f,)
+        Force autospectrum ⟨F*F⟩.
+    Gxx : ndarray, shape (n_ch, n_f)
+        Response autospectra ⟨X*X⟩.
+    Gfx : ndarray, complex, shape (n_ch, n_f)
+        Cross-spectra ⟨F*X⟩.
+    estimator : {"H1", "H2", "Hv"}
+        H1 = Gfx/Gff, H2 = Gxx/Gxf (= Gxx/conj(Gfx)), Hv = Gfx/|Gfx|·√(Gxx/Gff).
+
+    Returns
+    -------
+    (H, coherence)
+        Both shape (n_ch, n_f); γ² = |Gfx|²/(Gff·Gxx).
+    """
+    if estimator not in ESTIMATORS:
+        raise InputError(f"`estimator` must be one of {', '.join(ESTIMATORS)}, got {estimator!r}")
+    Gff = np.asarray(Gff, float)
+    Gxx = np.asarray(Gxx, float)
+    Gfx = np.asarray(Gfx, complex)
+    tiny = np.finfo(float).tiny
+    if np.any(Gff <= tiny):
+        raise InputError("the force spectrum is zero at some lines",
+                         hint="check the force channel and the force window")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if estimator == "H1":
+            H = Gfx / Gff
+        elif estimator == "H2":
+            H = np.where(np.abs(Gfx) > tiny, Gxx / np.conj(np.where(Gfx == 0, 1, Gfx)), 0)
+        else:
+            mag = np.abs(Gfx)
+            H = np.where(mag > tiny, Gfx / np.where(mag == 0, 1, mag), 0) * np.sqrt(Gxx / Gff)
+        coh = np.where(Gxx > tiny, np.abs(Gfx) ** 2 / (Gff * np.where(Gxx == 0, 1, Gxx)), 0.0)
+    return H, np.clip(coh, 0.0, 1.0)
+
+
+def excited_band(frequency, Gff, drop_db: float = 20.0) -> tuple:
+    """Band the hammer excited: from the lowest line up to where the force autospectrum first
+    falls ``drop_db`` below its low-frequency level (the median of the lowest 2 % of lines,
+    at least 3 lines).
+
+    Returns
+    -------
+    (float, float)
+        Hz.
+    """
+    f = np.asarray(frequency, float)
+    G = np.asarray(Gff, float)
+    k = max(3, f.size // 50)
+    level = float(np.median(G[:k]))
+    below = np.flatnonzero(G < level * 10 ** (-drop_db / 10))
+    below = below[below >= k]
+    top = f[below[0] - 1] if below.size and below[0] > 0 else f[-1]
+    return float(f[0]), float(top)
+
+
+def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
+                 exp_window="auto", keep_all: bool = False, use_hits=None,
+                 form: str = "accelerance", threshold: float | None = None,
+                 pretrigger_s: float | None = None, frame_s: float | None = None,
+                 holdoff_s: float = 0.5) -> FRFSet:
+    """FRFs and coherence of an impact test, averaged over its usable hits.
+
+    Segments a continuous record by a level trigger, checks each hit (double hit, overload,
+    force outliers), rejects flagged hits (``keep_all`` keeps them), applies the force window and,
+    when the response has not decayed, the exponential window, and averages auto- and
+    cross-spectra over the kept hits. DC is dropped. The FRFs are stored as accelerance
+    (velocity and displacement responses are converted by exact jω factors).
+
+    Parameters
+    ----------
+    capture : Capture
+        Continuous or segmented capture.
+    estimator : {"H1", "H2", "Hv"}
+        H1 = Gfx/Gff (default; noise on the output), H2 = Gxx/Gxf, Hv = geometric mean.
+    force_window : bool
+        Apply the force window (default True).
+    exp_window : "auto", "off" or float
+        Exponential window: applied only when the response has not decayed by the end of the
+        frame (``"auto"``), never (``"off"``), or with this time constant τ in s.
+    keep_all : bool
+        Keep hits that fail the quality checks.
+    use_hits : sequence of int, optional
+        Average only these hits (indices of the segmented capture), e.g. to leave one out.
+    form : {"accelerance", "mobility", "receptance"}
+        Form of the returned FRFs.
+    threshold, pretrigger_s, frame_s, holdoff_s
+        Trigger settings, see :func:`modaltool.hits.segment`.
+
+    Returns
+    -------
+    FRFSet
+        ``meta`` holds ``hits_used``, ``hits_rejected`` (with reasons), ``hit_qa`` and
+        ``excited_band_hz``; ``processing`` the steps with their parameters, including
+        ``{"step": "window", "exponential_tau_s": τ or None}``.
+
+    Raises
+    ------
+    InputError
+        No impact in the force, fewer than 2 usable hits, bad option values.
+    """
+    from . import __version__
+    from .capture import Capture
+    from .hits import check_hits, pulse_of, segment, select_hits
+    from .windows import choose_tau, exponential_window
+    from .windows import force_window as make_force_window
+
+    if not isinstance(capture, Capture):
+        raise InputError(f"estimate_frf needs a Capture, got {type(capture).__name__}")
+    if estimator not in ESTIMATORS:
+        raise InputError(f"`estimator` must be one of {', '.join(ESTIMATORS)}, got {estimator!r}")
+    if form not in FRF_FORMS:
+        raise InputError(f"`form` must be one of {', '.join(FRF_FORMS)}, got {form!r}")
+    tau_given = None
+    if not (isinstance(exp_window, str) and exp_window in ("auto", "off")):
+        try:
+            tau_given = float(exp_window)
+        except (TypeError, ValueError):
+            raise InputError(f"`exp_window` must be 'auto', 'off' or a time constant in s, "
+                             f"got {exp_window!r}") from None
+        if not (tau_given > 0 and math.isfinite(tau_given)):
+            raise InputError(f"exponential window time constant must be positive, got {exp_window!r}")
+    source = capture.meta.get("source")
+    try:
+        seg = segment(capture, threshold=threshold, pretrigger_s=pretrigger_s, frame_s=frame_s,
+                      holdoff_s=holdoff_s)
+    except InputError as exc:
+        raise exc.with_file(source) if source else exc
+    qa = check_hits(seg)
+    kept, rejected = select_hits(qa, keep_all=keep_all, use_hits=use_hits, file=source)
+    fs, n = seg.fs, seg.n_samples
+    pulses = {h: pulse_of(seg.force[h]) for h in kept}
+    trig = min(p[1] for p in pulses.values())
+    # noise floor of each response channel from the pretrigger, when there is one
+    # (the quietest hit's: a truncated record rings on into the next hit's pretrigger)
+    noise = None
+    if trig >= 16:
+        noise = np.sqrt(np.mean(seg.response[kept][:, :, : trig - 2] ** 2, axis=2)).min(axis=0)
+    if exp_window == "off":
+        tau = None
+    elif tau_given is not None:
+        tau = tau_given
+    else:
+        tau = choose_tau(seg.response[kept], fs, trig, noise)
+    w_exp = exponential_window(n, fs, trig, tau) if tau is not None else None
+    n_f = n // 2 + 1
+    Gff = np.zeros(n_f)
+    Gxx = np.zeros((seg.response.shape[1], n_f))
+    Gfx = np.zeros((seg.response.shape[1], n_f), complex)
+    for h in kept:
+        f = np.array(seg.force[h])
+        if force_window:
+            _, i0, i1, _ = pulses[h]
+            f = f * make_force_window(n, fs, i0, i1)
+        x = np.array(seg.response[h])
+        if w_exp is not None:
+            f = f * w_exp
+            x = x * w_exp
+        F = np.fft.rfft(f)
+        X = np.fft.rfft(x, axis=-1)
+        Gff += (F.conj() * F).real
+        Gxx += (X.conj() * X).real
+        Gfx += F.conj()[None, :] * X
+    k = len(kept)
+    Gff, Gxx, Gfx = Gff[1:] / k, Gxx[:, 1:] / k, Gfx[:, 1:] / k
+    freq = np.fft.rfftfreq(n, 1 / fs)[1:]
+    H, coh = spectra_to_frf(Gff, Gxx, Gfx, estimator)
+    jw = 2j * np.pi * freq
+    for c, ch in enumerate(seg.response_channels):
+        p = _TO_ACCEL.get(ch.quantity)
+        if p is None:
+            raise InputError(f"response channel {ch.name} measures {ch.quantity}",
+                             hint="responses must be acceleration, velocity or displacement")
+        if p:
+            H[c] = H[c] * jw ** p
+    band = excited_band(freq, Gff)
+    if k < 2:
+        coh = np.ones_like(coh)
+    steps = (
+        {"step": "segment", "n_hits_found": seg.n_hits, "frame_s": n / fs,
+         "pretrigger_s": seg.meta.get("pretrigger_s"), "holdoff_s": holdoff_s,
+         "threshold_n": threshold},
+        {"step": "hit_qa", "kept": list(kept), "rejected": rejected, "keep_all": keep_all},
+        {"step": "window", "force_window": bool(force_window), "exp_window": str(exp_window),
+         "exponential_tau_s": tau, "trigger_s": trig / fs},
+        {"step": "frf", "estimator": estimator, "formula": ESTIMATORS[estimator],
+         "n_averages": k, "df_hz": fs / n, "dc_dropped": True},
+        {"step": "version", "modaltool": __version__},
+    )
+    meta = {"hits_used": list(kept), "hits_rejected": rejected,
+            "hit_qa": [q.as_dict() for q in qa], "excited_band_hz": [band[0], band[1]],
+            "source": source}
+    if "hits_dropped" in seg.meta:
+        meta["hits_dropped"] = seg.meta["hits_dropped"]
+    out = FRFSet(frequency=freq, H=H[:, None, :], coherence=coh[:, None, :],
+                 outputs=seg.response_channels, inputs=(seg.force_channel,),
+                 quantity="accelerance", estimator=estimator, n_averages=k,
+                 processing=steps, sample_rate=fs, meta=meta)
+    return out.to(form) if form != "accelerance" else out

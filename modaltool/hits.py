@@ -1,0 +1,331 @@
+"""Hits: level-trigger segmentation of the force, hit quality checks and hit selection.
+
+A continuous record is cut into frames that start a pretrigger before each force pulse. Each hit
+is checked for a double hit (a second pulse after the main one), overload (a flat top at the
+channel's limit, on the force and on every response axis), a peak force far from the median of the
+others, and a force barely above the noise. Flagged hits are rejected by default, each with its
+reason.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .capture import Capture
+from .errors import InputError
+
+__all__ = ["HitQA", "find_triggers", "segment", "check_hits", "select_hits", "prepare_hits",
+           "pulse_of"]
+
+#: fraction of the peak force that starts and ends a pulse
+PULSE_LEVEL = 0.05
+#: samples at the channel's extreme that make a flat top (pyFRF's overload test uses 3)
+OVERLOAD_SAMPLES = 3
+#: a second pulse above this fraction of the main peak after the main pulse is a double hit
+DOUBLE_HIT_LEVEL = 0.1
+#: peak force outside [median / F, median * F] is an outlier
+FORCE_OUTLIER_FACTOR = 2.0
+
+
+@dataclass(frozen=True)
+class HitQA:
+    """Quality of one hit.
+
+    Attributes
+    ----------
+    index : int
+        Hit number (0-based) in the segmented capture.
+    start_s : float
+        Time of the frame start in the original record, s.
+    trigger_s : float
+        Time of the trigger in the frame, s.
+    peak_force_n : float
+        Peak hammer force, N.
+    pulse_width_s : float
+        Width of the main force pulse between its 5 %-of-peak crossings, s.
+    flags : tuple of str
+        Reasons to reject the hit (empty when it passes).
+    """
+
+    index: int
+    start_s: float
+    trigger_s: float
+    peak_force_n: float
+    pulse_width_s: float
+    flags: tuple = field(default_factory=tuple)
+
+    @property
+    def ok(self) -> bool:
+        """True when the hit has no flag."""
+        return not self.flags
+
+    def as_dict(self) -> dict:
+        """JSON-able summary."""
+        return {"hit": self.index, "start_s": round(self.start_s, 9),
+                "trigger_s": round(self.trigger_s, 9), "peak_force_n": float(self.peak_force_n),
+                "pulse_width_s": float(self.pulse_width_s), "flags": list(self.flags)}
+
+
+def _polarity(force: np.ndarray) -> float:
+    """+1 when the hammer pulses are positive, −1 when the force is recorded inverted."""
+    return 1.0 if force.max() >= -force.min() else -1.0
+
+
+def _noise_rms(x: np.ndarray) -> float:
+    """Robust noise level of a record: MAD of the first differences / √2 (pulses barely move it)."""
+    if x.size < 4:
+        return 0.0
+    d = np.diff(x)
+    return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(2))
+
+
+def find_triggers(force, fs: float, *, threshold: float | None = None,
+                  holdoff_s: float = 0.5) -> np.ndarray:
+    """Sample indices where the force first rises through the trigger level.
+
+    Parameters
+    ----------
+    force : array_like, shape (n,)
+        Continuous force record, N.
+    fs : float
+        Sample rate, Hz.
+    threshold : float, optional
+        Trigger level, N (in the pulses' polarity). Default: the larger of 10 % of the record's
+        peak and 8 × the noise level.
+    holdoff_s : float
+        After a trigger, crossings within this time belong to the same hit (s).
+
+    Returns
+    -------
+    ndarray of int
+    """
+    f = np.asarray(force, float) * _polarity(np.asarray(force, float))
+    peak = float(f.max())
+    if threshold is None:
+        threshold = max(0.1 * peak, 8.0 * _noise_rms(f))
+    if not threshold > 0 or peak < threshold:
+        return np.zeros(0, int)
+    above = f >= threshold
+    rising = np.flatnonzero(above[1:] & ~above[:-1]) + 1
+    if above[0]:
+        rising = np.concatenate([[0], rising])
+    hold = max(1, int(round(holdoff_s * fs)))
+    out, last = [], -hold - 1
+    for i in rising:
+        if i - last > hold:
+            out.append(int(i))
+            last = i
+    return np.array(out, int)
+
+
+def pulse_of(force, start: int = 0):
+    """Main pulse of a hit's force: ``(peak index, first and last index above 5 % of peak,
+    peak value)``, in the pulses' polarity."""
+    f = np.asarray(force, float) * _polarity(np.asarray(force, float))
+    ip = int(np.argmax(f[start:])) + start
+    peak = float(f[ip])
+    level = PULSE_LEVEL * peak
+    i0 = ip
+    while i0 > 0 and f[i0 - 1] > level:
+        i0 -= 1
+    i1 = ip
+    while i1 < f.size - 1 and f[i1 + 1] > level:
+        i1 += 1
+    return ip, i0, i1, peak
+
+
+def segment(capture: Capture, *, threshold: float | None = None, pretrigger_s: float | None = None,
+            frame_s: float | None = None, holdoff_s: float = 0.5) -> Capture:
+    """Cut a continuous record into hits by a level trigger on the force.
+
+    Parameters
+    ----------
+    capture : Capture
+        A continuous record (one "hit", not yet segmented). An already segmented capture is
+        returned as it is.
+    threshold : float, optional
+        Trigger level, N (see :func:`find_triggers`).
+    pretrigger_s : float, optional
+        Time kept before each trigger, s. Default: 2 % of the frame, at most 0.05 s.
+    frame_s : float, optional
+        Frame length, s. Default: the shortest time between triggers (so frames never overlap),
+        and what is left after the last trigger when there is only one.
+    holdoff_s : float
+        Re-arm time of the trigger, s (default 0.5).
+
+    Returns
+    -------
+    Capture
+        ``segmented=True``, one row per hit; ``meta["hit_starts_s"]`` gives each frame's start in
+        the original record. A last hit whose frame runs past the end of the record is dropped,
+        with its reason in ``meta["hits_dropped"]``.
+
+    Raises
+    ------
+    InputError
+        No impact found in the force, or a frame too short to analyse.
+    """
+    if capture.segmented or capture.n_hits > 1:
+        return capture
+    fs = capture.fs
+    force = capture.force[0]
+    trig = find_triggers(force, fs, threshold=threshold, holdoff_s=holdoff_s)
+    if trig.size == 0:
+        raise InputError("no impact found in the force channel",
+                         hint="check the force channel, or give a lower trigger level")
+    n = force.size
+    if frame_s is None:
+        gap = int(np.min(np.diff(trig))) if trig.size > 1 else n - int(trig[0])
+        pre = int(round(min(0.02 * gap, 0.05 * fs))) if pretrigger_s is None else \
+            int(round(pretrigger_s * fs))
+        frame = gap if trig.size > 1 else gap + min(pre, int(trig[0]))
+    else:
+        frame = int(round(frame_s * fs))
+        pre = int(round(min(0.02 * frame, 0.05 * fs))) if pretrigger_s is None else \
+            int(round(pretrigger_s * fs))
+    if pre < 0 or frame <= pre:
+        raise InputError(f"pretrigger ({pre / fs:g} s) must be shorter than the frame ({frame / fs:g} s)")
+    if frame < 16:
+        raise InputError(f"hits are too close together for a frame ({frame} samples)",
+                         hint="space the hits further apart or give --frame")
+    rows, starts, dropped = [], [], []
+    for k, t in enumerate(trig):
+        s = int(t) - pre
+        if s < 0:
+            s = 0
+        if s + frame > n:
+            dropped.append({"hit": k, "start_s": s / fs,
+                            "reason": f"record ends {(s + frame - n) / fs:.3g} s before the frame does"})
+            continue
+        rows.append(s)
+        starts.append(s / fs)
+    if not rows:
+        raise InputError("no complete hit frame in the record",
+                         hint="record longer after the impact, or give a shorter --frame")
+    idx = np.asarray(rows)[:, None] + np.arange(frame)[None, :]
+    f_hits = force[idx]
+    r_hits = np.moveaxis(capture.response[0][:, idx], 0, 1)  # (n_hits, n_ch, frame)
+    meta = dict(capture.meta)
+    meta["hit_starts_s"] = starts
+    meta["pretrigger_s"] = pre / fs
+    if dropped:
+        meta["hits_dropped"] = dropped
+    return replace(capture, force=f_hits, response=r_hits, meta=meta, segmented=True)
+
+
+def _flat_top(x: np.ndarray, limit: float) -> bool:
+    """True when ≥ OVERLOAD_SAMPLES samples sit at the channel's extreme ``limit``."""
+    if limit <= 0:
+        return False
+    return int(np.count_nonzero(np.abs(x) >= limit * (1 - 1e-9))) >= OVERLOAD_SAMPLES
+
+
+def check_hits(capture: Capture, *, force_outlier_factor: float = FORCE_OUTLIER_FACTOR,
+               double_hit_level: float = DOUBLE_HIT_LEVEL) -> list:
+    """Quality checks of every hit of a segmented capture.
+
+    Parameters
+    ----------
+    capture : Capture
+        Segmented capture (see :func:`segment`).
+    force_outlier_factor : float
+        A peak force outside ``[median/F, median·F]`` of the other hits is flagged (default 2).
+    double_hit_level : float
+        A second pulse above this fraction of the main peak after the main pulse is a double hit.
+
+    Returns
+    -------
+    list of HitQA
+    """
+    fs = capture.fs
+    F = capture.force
+    pol = _polarity(F.ravel())
+    starts = capture.meta.get("hit_starts_s") or [i * capture.duration for i in range(capture.n_hits)]
+    # channel limits over the whole capture: a flat top at the extreme is clipping
+    f_limit = float(np.max(np.abs(F)))
+    r_limit = np.max(np.abs(capture.response), axis=(0, 2))
+    peaks, info = [], []
+    for h in range(capture.n_hits):
+        ip, i0, i1, peak = pulse_of(F[h])
+        peaks.append(peak)
+        info.append((ip, i0, i1, peak))
+    med_all = np.asarray(peaks)
+    out = []
+    for h, (ip, i0, i1, peak) in enumerate(info):
+        flags = []
+        f = F[h] * pol
+        noise = _noise_rms(f)
+        if peak <= 0 or (noise > 0 and peak < 10 * noise):
+            flags.append(f"force barely above noise (peak {peak:.3g} N, noise {noise:.2g} N)")
+        # double hit: another pulse after the main one has ended
+        width = max(i1 - i0 + 1, 1)
+        after = f[i1 + 1 + width // 2:] if i1 + 1 + width // 2 < f.size else f[:0]
+        level = max(double_hit_level * peak, 5 * noise)
+        if after.size and after.max() > level:
+            j = int(np.argmax(after)) + i1 + 1 + width // 2  # the second pulse's peak
+            flags.append(f"double hit: a second pulse {(j - ip) / fs * 1e3:.1f} ms after the first "
+                         f"({after.max() / peak:.0%} of its peak)")
+        if _flat_top(F[h], f_limit):
+            flags.append("overload on the force channel (flat top at its limit)")
+        for c, ch in enumerate(capture.response_channels):
+            if _flat_top(capture.response[h, c], float(r_limit[c])):
+                flags.append(f"overload on {ch.name} (flat top at its limit)")
+        if capture.n_hits >= 3:
+            others = np.delete(med_all, h)
+            med = float(np.median(others))
+            if med > 0 and not (med / force_outlier_factor <= peak <= med * force_outlier_factor):
+                flags.append(f"peak force {peak:.3g} N far from the others' median {med:.3g} N")
+        # pulse width between interpolated 5 % crossings
+        lev = PULSE_LEVEL * peak
+        a = i0 - (f[i0] - lev) / (f[i0] - f[i0 - 1]) if i0 > 0 and f[i0] != f[i0 - 1] else float(i0)
+        b = (i1 + (f[i1] - lev) / (f[i1] - f[i1 + 1]) if i1 < f.size - 1 and f[i1] != f[i1 + 1]
+             else float(i1))
+        out.append(HitQA(h, float(starts[h]) if h < len(starts) else h * capture.duration,
+                         i0 / fs, peak, max(b - a, 1.0) / fs, tuple(flags)))
+    return out
+
+
+def select_hits(qa, *, keep_all: bool = False, use_hits=None, file=None) -> tuple:
+    """Indices of the hits to average and the rejected ones with their reasons.
+
+    Parameters
+    ----------
+    qa : list of HitQA
+    keep_all : bool
+        Keep flagged hits too.
+    use_hits : sequence of int, optional
+        Only these hits are candidates (e.g. leave-one-out); the others are left out silently.
+    file : str, optional
+        Named in the error.
+
+    Returns
+    -------
+    (list of int, list of dict)
+        Kept hit indices and ``{"hit", "reason"}`` for every rejected hit.
+
+    Raises
+    ------
+    InputError
+        Fewer than 2 usable hits remain.
+    """
+    cand = [q for q in qa if use_hits is None or q.index in set(use_hits)]
+    kept = [q.index for q in cand if keep_all or q.ok]
+    rejected = [] if keep_all else [{"hit": q.index, "reason": "; ".join(q.flags)}
+                                    for q in cand if not q.ok]
+    if len(kept) < 2:
+        why = "; ".join(f"hit {r['hit']}: {r['reason']}" for r in rejected) or \
+            f"the record holds {len(cand)} hit(s)"
+        raise InputError(f"fewer than 2 usable hits ({len(kept)} of {len(cand)}): {why}",
+                         file=file, hint="record more hits, or use --keep-all to keep flagged ones")
+    return kept, rejected
+
+
+def prepare_hits(capture: Capture, *, threshold: float | None = None,
+                 pretrigger_s: float | None = None, frame_s: float | None = None,
+                 holdoff_s: float = 0.5) -> tuple:
+    """Segment (when continuous) and check a capture: ``(segmented Capture, list of HitQA)``."""
+    seg = segment(capture, threshold=threshold, pretrigger_s=pretrigger_s, frame_s=frame_s,
+                  holdoff_s=holdoff_s)
+    return seg, check_hits(seg)
