@@ -1,0 +1,11 @@
+"""Modal parameter estimation: pLSCF and RFP poles, stabilisation, automatic selection, LSFD.
+
+The one entry point is :func:`fit_modes` (FRFs → :class:`~modaltool.modal.ModalModel`);
+:func:`fit_capture` runs the FRF step first and adds leave-one-hit-out uncertainties.
+"""
+from __future__ import annotations
+
+from .core import choose_band, fit_modes, window_tau
+from .jackknife import fit_capture
+
+__all__ = ["fit_modes", "fit_capture", "choose_band", "window_tau"]

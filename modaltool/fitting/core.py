@@ -1,0 +1,396 @@
+"""``fit_modes``: FRFs → modal model, automatically (the one entry point of the fitting stage).
+
+Steps (each recorded in ``model.meta["fit"]``):
+
+1. band — the one given, else the band the hammer excited (``FRFSet.meta["excited_band_hz"]``)
+   narrowed to where the median coherence over the FRFs is good; for an FRF file the whole range;
+2. poles over a range of orders — pLSCF (default) or global RFP — on the accelerance of every
+   FRF of the band;
+3. stabilisation diagram (frequency 1 %, damping 5 %, MAC 0.98) and clusters of stable poles that
+   persist over the orders (:mod:`.stabilisation`);
+4. validation of the cluster centres on the data by LSFD re-synthesis: low-MPC and
+   non-significant poles dropped (:mod:`.select`); ``near`` and ``n_modes`` override;
+5. pole refinement by variable-projection least squares on all FRFs, then a second validation;
+6. LSFD residues with lower and upper residuals; exponential-window correction of the poles;
+   unit-modal-mass scaling, modal mass at the driving point, MPC, fit error per mode and channel.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from ..errors import DataQualityWarning, FitError, InputError
+from ..modal import ModalModel, Mode, modal_from_pole, mpc, scale_mode
+from .lscf import lscf
+from .lsfd import lsfd, refine_poles
+from .select import eliminate, noise_weights
+from .stabilisation import cluster_poles, stabilisation_diagram
+
+__all__ = ["fit_modes", "choose_band", "window_tau"]
+
+METHODS = ("lscf", "rfp")
+MIN_COHERENCE = 0.6
+MAX_DAMPING = 0.2
+
+
+def window_tau(processing) -> float | None:
+    """Exponential-window time constant τ (s) recorded in ``processing``, or None."""
+    tau = None
+    for step in processing or ():
+        if isinstance(step, dict) and step.get("step") == "window":
+            t = step.get("exponential_tau_s")
+            if t is not None and float(t) > 0 and math.isfinite(float(t)):
+                tau = float(t)
+    return tau
+
+
+def choose_band(frf, band=None) -> tuple:
+    """The band to fit, Hz: ``band``, else the excited band where coherence is good.
+
+    Raises
+    ------
+    InputError
+        If ``band`` is not two increasing frequencies overlapping the data.
+    FitError
+        If the coherence is poor over the whole excited band.
+    """
+    f = frf.frequency
+    fpos = f[f > 0]
+    if fpos.size < 8:
+        raise InputError("the FRF set holds fewer than 8 lines above 0 Hz")
+    if band is not None:
+        try:
+            lo, hi = (float(band[0]), float(band[1]))
+        except (TypeError, ValueError, IndexError):
+            raise InputError(f"`band` must be two frequencies (Hz), got {band!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
+            raise InputError(f"`band` must be FMIN < FMAX, both ≥ 0 Hz, got {band!r}",
+                             hint="e.g. --band 5:200")
+        lo, hi = max(lo, fpos[0]), min(hi, fpos[-1])
+        if np.count_nonzero((fpos >= lo) & (fpos <= hi)) < 8:
+            raise InputError(f"band {band[0]:g}:{band[1]:g} Hz holds fewer than 8 lines of the "
+                             f"FRFs ({fpos[0]:g} to {fpos[-1]:g} Hz)",
+                             hint="choose a band inside the measured range")
+        return (float(lo), float(hi))
+    lo, hi = float(fpos[0]), float(fpos[-1])
+    exc = (frf.meta or {}).get("excited_band_hz")
+    if exc is not None:
+        lo, hi = max(lo, float(exc[0])), min(hi, float(exc[1]))
+        if hi <= lo:
+            lo, hi = float(fpos[0]), float(fpos[-1])
+    if frf.n_averages > 1:
+        sel = (f >= lo) & (f <= hi)
+        coh = np.median(frf.coherence.reshape(-1, f.size), axis=0)[sel]
+        fs = f[sel]
+        n = max(3, int(0.01 * coh.size) | 1)
+        sm = np.convolve(coh, np.ones(n) / n, mode="same")
+        good = np.flatnonzero(sm >= MIN_COHERENCE)
+        if good.size < 8:
+            raise FitError(f"coherence is below {MIN_COHERENCE} over the whole excited band "
+                           f"{lo:.4g}-{hi:.4g} Hz", hint="check the hammer and sensor signals")
+        lo, hi = float(fs[good[0]]), float(fs[good[-1]])
+    return (lo, hi)
+
+
+def _default_max_order(f, Y) -> int:
+    """Twice-plus-margin the number of peaks of the summed magnitude, within 40 … 160."""
+    from scipy.signal import find_peaks
+
+    s = 10 * np.log10(np.sum(np.abs(Y) ** 2, axis=0) + 1e-300)
+    n = max(3, int(0.002 * s.size) | 1)
+    s = np.convolve(s, np.ones(n) / n, mode="same")
+    peaks, _ = find_peaks(s, prominence=3.0)
+    return int(min(160, max(40, 2 * (2 * len(peaks) + 12))))
+
+
+def _orders(max_order: int, method: str):
+    if method == "lscf":
+        return list(range(2, max_order + 1, 2))
+    return list(range(2, max_order + 1, 2))
+
+
+def _poles_per_order(method, f, Y, orders):
+    if method == "lscf":
+        return lscf(f, Y, orders)
+    from .rfp import rfp_orders
+
+    return rfp_orders(f, Y, orders)
+
+
+def _subbands(f, band):
+    """The band and nested lower sub-bands [f0, f1/3^k] (at least 40 lines, f1/3^k > 4·f0).
+
+    pLSCF resolves a pole by its angle ``ωΔt`` on the unit circle; with Δt = 1/(2 f1) a mode
+    far below f1 sits near z = 1 and needs a high order to converge. Each sub-band has its own
+    sampling, so low (and heavily damped) modes converge at low order there.
+    """
+    out = [(band[0], band[1], band[1])]
+    hi = band[1]
+    while True:
+        hi /= 3.0
+        if np.count_nonzero((f >= band[0]) & (f <= hi)) < 40 or hi < 4 * max(band[0], f[0]):
+            break
+        out.append((band[0], hi, 0.9 * hi))
+    return out
+
+
+def _multiband_clusters(method, f, Y, orders, inner, *, auto_order=True):
+    """Stabilisation diagram of the band and clusters pooled over its sub-bands.
+
+    Returns the band's diagram (for the report) and the pooled clusters, a cluster dropped when
+    it lies within the neighbourhood of one that persists over more orders.
+    """
+    diagram, pooled = None, []
+    for lo, hi, keep_hi in _subbands(f, inner):
+        sel = (f >= lo) & (f <= hi)
+        fs, Ys = (f, Y) if diagram is None else (f[sel], Y[:, sel])
+        if fs.size < 8:
+            continue
+        if diagram is None or not auto_order:
+            ords = orders
+        else:
+            mo = min(orders[-1], _default_max_order(fs, Ys))
+            ords = [n for n in orders if n <= mo]
+        per_order = _poles_per_order(method, fs, Ys, ords)
+        d = stabilisation_diagram(per_order, (inner[0], min(inner[1], keep_hi)),
+                                  max_damping=MAX_DAMPING)
+        if diagram is None:
+            diagram = d
+        pooled.extend(cluster_poles(d))
+    pooled.sort(key=lambda c: (-c.n_orders, c.frequency_hz))
+    kept = []
+    for c in pooled:
+        r = max(0.003, 0.25 * c.damping_ratio) * abs(c.pole)
+        if all(abs(c.pole - k.pole) > max(r, max(0.003, 0.25 * k.damping_ratio) * abs(k.pole))
+               for k in kept):
+            kept.append(c)
+    kept.sort(key=lambda c: c.frequency_hz)
+    return diagram, kept
+
+
+def _shape_index(n_out, n_in, outputs, inputs):
+    """FRF indices of one reference (for MPC): outputs of input 0, or inputs of a roving set."""
+    if n_out == 1 and n_in > 1:
+        return np.arange(n_in)
+    return np.arange(n_out) * n_in
+
+
+def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band):
+    """Cluster centres → validated, refined poles. Returns (poles, info per pole)."""
+    cand = np.array([c.pole for c in clusters], complex)
+    protect = ()
+    if near:
+        if cand.size == 0:
+            raise FitError("no stable pole in the band to match --near")
+        idx = []
+        for fn in near:
+            d = np.abs(np.abs(cand) / (2 * math.pi) - fn)
+            order = [int(i) for i in np.argsort(d) if int(i) not in idx]
+            if order:
+                idx.append(order[0])
+        cand = cand[sorted(idx)]
+        protect = range(cand.size)
+    if cand.size == 0:
+        return cand, []
+    wk = noise_weights(f, Y, cand, quantity)
+    keep, _ = eliminate(f, Y, cand, quantity, wk, n_modes=n_modes, shape_idx=shape_idx,
+                        protect=protect)
+    lam = cand[keep]
+    for _ in range(2):
+        if lam.size == 0:
+            break
+        wk = noise_weights(f, Y, lam, quantity)
+        new = refine_poles(f, Y, lam, quantity, frf_weights=wk)
+        ok = (new.real < 0) & (-new.real / np.abs(new) <= MAX_DAMPING)
+        new = np.where(ok, new, lam)
+        keep, stats = eliminate(f, Y, new, quantity, wk, n_modes=n_modes, shape_idx=shape_idx,
+                                protect=range(new.size) if near else ())
+        changed = len(keep) != new.size
+        lam = new[keep]
+        if not changed:
+            break
+    if not near:
+        lam = _deflate(f, Y, quantity, lam, n_modes=n_modes, shape_idx=shape_idx, band=band)
+    fr = np.abs(lam) / (2 * math.pi)
+    z = -lam.real / np.abs(lam)
+    ok = (fr >= band[0]) & (fr <= band[1]) & (z > 0) & (z <= MAX_DAMPING)
+    lam = lam[ok]
+    return lam[np.argsort(np.abs(lam))], stats
+
+
+def _deflate(f, Y, quantity, lam, *, n_modes, shape_idx, band, rounds=3):
+    """Look for modes the first selection missed in what the model leaves unexplained.
+
+    The residual FRFs (data − LSFD model) go through pLSCF, the stabilisation diagram and the
+    clustering again; new cluster centres join the poles, all are refined together and the
+    validation decides. Weak modes hidden beside strong ones and the second mode of a close pair
+    show up this way; noise gives no persistent cluster, or none that passes the validation.
+    """
+    if n_modes is not None and lam.size >= n_modes:
+        return lam
+    for _ in range(rounds):
+        res = lsfd(f, Y, lam, quantity) if lam.size else None
+        R = Y - res.fitted if res is not None else Y
+        mo = min(40, _default_max_order(f, R))
+        _, cl = _multiband_clusters("lscf", f, R, list(range(2, mo + 1, 2)), band)
+        new = np.array([c.pole for c in cl], complex)
+        if new.size == 0:
+            break
+        cand = np.concatenate([lam, new])
+        wk = noise_weights(f, Y, cand, quantity)
+        ref = refine_poles(f, Y, cand, quantity, frf_weights=wk)
+        ok = (ref.real < 0) & (-ref.real / np.abs(ref) <= MAX_DAMPING)
+        ref = np.where(ok, ref, cand)
+        wk = noise_weights(f, Y, ref, quantity)
+        keep, _ = eliminate(f, Y, ref, quantity, wk, n_modes=n_modes, shape_idx=shape_idx)
+        if not any(k >= lam.size for k in keep):
+            break
+        lam = ref[keep]
+        if n_modes is not None and lam.size >= n_modes:
+            break
+    return lam
+
+
+def _mode_fit_errors(f, Y, fitted, lam, names):
+    """Relative fit error near each mode, overall and per channel name."""
+    out = []
+    for p in lam:
+        fn, z = modal_from_pole(p)
+        half = max(3 * z, 0.01) * fn
+        sel = (f >= fn - half) & (f <= fn + half)
+        if sel.sum() < 2:
+            sel = np.argsort(np.abs(f - fn))[:2]
+        e = np.sum(np.abs(Y[:, sel] - fitted[:, sel]) ** 2, axis=1)
+        h = np.sum(np.abs(Y[:, sel]) ** 2, axis=1)
+        tot = float(np.sqrt(e.sum() / h.sum())) if h.sum() > 0 else 0.0
+        per = {n: float(f"{math.sqrt(ei / hi):.4g}") if hi > 0 else 0.0
+               for n, ei, hi in zip(names, e, h)}
+        out.append((tot, per))
+    return out
+
+
+def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = None,
+              near=None, max_order: int | None = None) -> ModalModel:
+    """Modes of an FRF set, automatically.
+
+    Parameters
+    ----------
+    frf : FRFSet
+        FRFs ``H[out, in, f]`` (any form; fitted as accelerance).
+    method : {"lscf", "rfp"}
+        Pole estimator: poly-reference LSCF (PolyMAX) or global rational-fraction polynomial.
+    band : (float, float), optional
+        Band to fit, Hz. Default: the excited band (``frf.meta["excited_band_hz"]``) where the
+        median coherence is at least 0.6; for an FRF set without it, the whole range.
+    n_modes : int, optional
+        Keep the ``n_modes`` most significant modes.
+    near : sequence of float, optional
+        Keep the stable pole nearest each of these frequencies (Hz), and only those.
+    max_order : int, optional
+        Highest model (denominator) order; by default from the number of peaks (40 … 160).
+
+    Returns
+    -------
+    ModalModel
+        Modes sorted by frequency with receptance residues, unit-modal-mass shapes, modal mass
+        (None, with a :class:`DataQualityWarning`, without a driving point), MPC, fit error;
+        ``meta["stabilisation"]`` (the diagram, JSON-able) and ``meta["fit"]`` (settings).
+
+    Raises
+    ------
+    InputError
+        Bad options.
+    FitError
+        No usable mode in the band.
+    """
+    if method not in METHODS:
+        raise InputError(f"`method` must be one of {', '.join(METHODS)}, got {method!r}")
+    if n_modes is not None and (int(n_modes) != n_modes or n_modes < 1):
+        raise InputError(f"`n_modes` must be a positive integer, got {n_modes!r}")
+    if max_order is not None and (int(max_order) != max_order or max_order < 4):
+        raise InputError(f"`max_order` must be an integer ≥ 4, got {max_order!r}")
+    if near is not None:
+        near = [float(x) for x in near]
+        if not near or not all(math.isfinite(x) and x > 0 for x in near):
+            raise InputError(f"`near` must be positive frequencies (Hz), got {near!r}")
+    b = choose_band(frf, band)
+    acc = frf.to("accelerance") if frf.quantity != "accelerance" else frf
+    sel = (acc.frequency >= b[0]) & (acc.frequency <= b[1]) & (acc.frequency > 0)
+    f = acc.frequency[sel]
+    n_out, n_in = acc.n_out, acc.n_in
+    Y = acc.H[..., sel].reshape(n_out * n_in, f.size)
+    max_order_opt = max_order
+    if max_order is None:
+        max_order = _default_max_order(f, Y)
+    max_order = int(max_order) // 2 * 2
+    orders = _orders(max_order, method)
+    margin = 0.005 * b[1]
+    inner = (b[0] + margin if b[0] > 0 else 0.0, b[1] - margin)
+    diagram, clusters = _multiband_clusters(method, f, Y, orders, inner,
+                                            auto_order=max_order_opt is None)
+    shape_idx = _shape_index(n_out, n_in, acc.outputs, acc.inputs)
+    lam, _ = _select(f, Y, "accelerance", clusters, n_modes=n_modes, near=near,
+                     shape_idx=shape_idx, band=inner)
+    if lam.size == 0:
+        raise FitError(f"no stable mode found in the band {b[0]:.4g}-{b[1]:.4g} Hz",
+                       hint="check the band and the data, or give --near")
+    res = lsfd(f, Y, lam, "accelerance")
+    tau = window_tau(frf.processing)
+    names = [f"{o.name}/{i.name}" if n_in > 1 else o.name for o in acc.outputs
+             for i in acc.inputs]
+    errs = _mode_fit_errors(f, Y, res.fitted, lam, names)
+    modes = []
+    no_dp = False
+    for r, p in enumerate(lam):
+        p_true = p + (1.0 / tau if tau else 0.0)
+        fn_raw, z_raw = modal_from_pole(p)
+        if p_true.real >= 0:
+            warnings.warn(f"mode at {fn_raw:.4g} Hz: the exponential window's damping "
+                          f"(1/τ = {1 / tau:.4g} 1/s) exceeds the fitted damping; damping set "
+                          "to 0", DataQualityWarning, stacklevel=2)
+            p_true = complex(-1e-12 * abs(p), p.imag)
+        R = res.residues[r].reshape(n_out, n_in)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            shape, mass, complexity = scale_mode(p_true, R, acc.outputs, acc.inputs)
+        for w in caught:
+            if "no driving point" in str(w.message):
+                no_dp = True
+            else:
+                warnings.warn(w.message, w.category, stacklevel=2)
+        fn, z = modal_from_pole(p_true)
+        extra = {"fit_error_per_channel": errs[r][1]}
+        c = [cl for cl in clusters if abs(cl.pole - p) <= 0.02 * abs(p)]
+        if c:
+            extra["n_orders"] = int(max(cl.n_orders for cl in c))
+        if not math.isnan(complexity):
+            extra["driving_point_complexity"] = float(f"{complexity:.4g}")
+        modes.append(Mode(fn, max(z, 0.0), residues=R, shape=shape, modal_mass_kg=mass,
+                          mpc=mpc(shape), fit_error=float(f"{errs[r][0]:.4g}"),
+                          damping_ratio_raw=z_raw if tau else None, extra=extra))
+    if no_dp:
+        warnings.warn("no driving point (no output along the hammer at its point), so modal "
+                      "masses are null and shapes unscaled", DataQualityWarning, stacklevel=2)
+    tot_err = float(np.sqrt(np.sum(np.abs(Y - res.fitted) ** 2) / np.sum(np.abs(Y) ** 2)))
+    fit_meta = {
+        "method": method, "band_hz": [float(b[0]), float(b[1])],
+        "band_from": "option" if band is not None else (
+            "excited band and coherence" if (frf.meta or {}).get("excited_band_hz") is not None
+            else "coherence" if frf.n_averages > 1 else "whole range"),
+        "orders": [int(orders[0]), int(orders[-1])], "max_order": int(max_order),
+        "n_modes": n_modes, "near": near, "fitted_as": "accelerance",
+        "residuals": ["lower", "upper"], "pole_refinement": "variable projection",
+        "criteria": dict(diagram.criteria), "max_damping": MAX_DAMPING,
+        "exponential_tau_s": tau, "fit_error": float(f"{tot_err:.4g}"),
+        "n_clusters": len(clusters),
+    }
+    stab = diagram.to_dict(clusters, [m.frequency_hz for m in modes])
+    step = {"step": "fit", "method": method, "band_hz": fit_meta["band_hz"],
+            "max_order": int(max_order)}
+    return ModalModel(tuple(modes), acc.outputs, acc.inputs, band=b, method=method,
+                      processing=tuple(frf.processing) + (step,),
+                      lower_residual=res.lower.reshape(n_out, n_in).astype(complex),
+                      upper_residual=res.upper.reshape(n_out, n_in).astype(complex),
+                      meta={"stabilisation": stab, "fit": fit_meta})

@@ -1,0 +1,105 @@
+"""``fit_capture``: capture → FRFs → modes, with leave-one-hit-out (jackknife) uncertainties."""
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from ..modal import modal_from_pole
+from .core import fit_modes, window_tau
+from .lsfd import refine_poles
+from .select import noise_weights
+
+__all__ = ["fit_capture", "jackknife_std"]
+
+
+def jackknife_std(values) -> float:
+    """Jackknife standard deviation ``sqrt((n−1)/n · Σ(θ_i − θ̄)²)`` of leave-one-out estimates."""
+    v = np.asarray(values, float)
+    n = v.size
+    if n < 2:
+        return float("nan")
+    return float(math.sqrt((n - 1) / n * np.sum((v - v.mean()) ** 2)))
+
+
+def _refit_poles(frf, band, poles):
+    """Poles of ``frf`` refined from ``poles`` (raw, before window correction) in ``band``."""
+    acc = frf.to("accelerance") if frf.quantity != "accelerance" else frf
+    sel = (acc.frequency >= band[0]) & (acc.frequency <= band[1]) & (acc.frequency > 0)
+    f = acc.frequency[sel]
+    Y = acc.H[..., sel].reshape(acc.n_out * acc.n_in, f.size)
+    wk = noise_weights(f, Y, poles, "accelerance")
+    return refine_poles(f, Y, poles, "accelerance", frf_weights=wk)
+
+
+def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, **fit_opts):
+    """Modes of an impact-test capture: :func:`~modaltool.frf.estimate_frf` then
+    :func:`fit_modes`, and with 3 or more hits used a leave-one-hit-out standard deviation of
+    each mode's frequency and damping.
+
+    Parameters
+    ----------
+    capture : Capture
+        Continuous or segmented capture.
+    estimator : str
+        FRF estimator (``"H1"``, ``"H2"``, ``"Hv"``).
+    jackknife : bool
+        Compute the jackknife uncertainties (one extra FRF estimate and pole refinement per hit).
+    **fit_opts
+        ``method``, ``band``, ``n_modes``, ``near``, ``max_order`` of :func:`fit_modes`.
+
+    Returns
+    -------
+    ModalModel
+        With ``frequency_std_hz`` and ``damping_std`` set when ≥ 3 hits were used, and
+        ``meta["frf"]``/``meta["hits"]`` describing the FRF step.
+    """
+    from ..frf import estimate_frf
+
+    frf = estimate_frf(capture, estimator=estimator)
+    model = fit_modes(frf, **fit_opts)
+    meta = dict(model.meta)
+    meta["frf"] = {"estimator": frf.estimator, "n_averages": int(frf.n_averages),
+                   "quantity": frf.quantity,
+                   "resolution_hz": float(frf.frequency[1] - frf.frequency[0])}
+    fm = frf.meta or {}
+    if "hits_used" in fm or "hits_rejected" in fm:
+        meta["hits"] = {"used": [int(i) for i in fm.get("hits_used", [])],
+                        "rejected": list(fm.get("hits_rejected", []))}
+    if "excited_band_hz" in fm:
+        meta["frf"]["excited_band_hz"] = [float(x) for x in fm["excited_band_hz"]]
+    used = [int(i) for i in fm.get("hits_used", [])]
+    if not (jackknife and len(used) >= 3 and model.modes):
+        return model.with_(meta=meta)
+    from ..hits import prepare_hits
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        seg, _ = prepare_hits(capture)
+    tau0 = window_tau(frf.processing)
+    raw = np.array([m.pole for m in model.modes], complex)
+    if tau0:
+        raw = raw - 1.0 / tau0
+    est = []
+    for h in used:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            frf_i = estimate_frf(seg, estimator=estimator, use_hits=[u for u in used if u != h])
+        lam = _refit_poles(frf_i, model.band, raw)
+        tau = window_tau(frf_i.processing)
+        if tau:
+            lam = lam + 1.0 / tau
+        est.append(lam)
+    est = np.array(est)  # (n_hits, n_modes)
+    modes = []
+    for r, m in enumerate(model.modes):
+        fz = np.array([modal_from_pole(p) for p in est[:, r]])
+        ok = np.abs(fz[:, 0] - m.frequency_hz) <= 0.02 * m.frequency_hz
+        if ok.sum() >= 3:
+            modes.append(m.with_(frequency_std_hz=jackknife_std(fz[ok, 0]),
+                                 damping_std=jackknife_std(fz[ok, 1])))
+        else:
+            modes.append(m)
+    meta["fit"] = dict(meta["fit"], jackknife_hits=len(used))
+    return model.with_(modes=tuple(modes), meta=meta)

@@ -1,0 +1,204 @@
+"""Least-squares frequency-domain (LSFD) residues with fixed poles, and pole refinement.
+
+With the poles fixed, the receptance model of every FRF (REFERENCES.md §2, §3)
+
+``H(jω) = Σ_r [R_r/(jω−λ_r) + R_r*/(jω−λ_r*)] + L/(jω)² + U``
+
+is linear in the residues ``R_r`` and the real lower and upper residuals ``L`` (1/M_L, 1/kg) and
+``U`` (1/K_U, m/N). Data measured as accelerance (or mobility) are fitted as measured, the basis
+multiplied by ``(jω)^p``, so that the noise is not coloured; the residues returned are always
+receptance residues (m/N/s), the convention of :mod:`modaltool.modal`.
+
+Every (output, input) pair is one FRF with the same poles, so a roving-hammer set ``H[1, n_in, f]``
+fits exactly like a tri-axial one ``H[n_out, 1, f]``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+from ..units import FRF_FORMS
+
+__all__ = ["lsfd", "lsfd_basis", "refine_poles", "LSFDResult"]
+
+
+class LSFDResult:
+    """Result of :func:`lsfd`.
+
+    Attributes
+    ----------
+    residues : ndarray, complex, shape (n_modes, n_frf)
+        Receptance residues R (m/N/s) of each mode for each FRF.
+    lower, upper : ndarray, float, shape (n_frf,)
+        Lower residual ``L`` (enters as ``L/(jω)²``) and upper residual ``U`` (m/N).
+    fitted : ndarray, complex, shape (n_frf, n_f)
+        The model in the form of the data.
+    rss : ndarray, float, shape (n_frf,)
+        Weighted residual sum of squares per FRF.
+    """
+
+    __slots__ = ("residues", "lower", "upper", "fitted", "rss")
+
+    def __init__(self, residues, lower, upper, fitted, rss):
+        self.residues, self.lower, self.upper, self.fitted, self.rss = (
+            residues, lower, upper, fitted, rss)
+
+
+def lsfd_basis(frequency_hz, poles, quantity: str = "accelerance", *, lower: bool = True,
+               upper: bool = True) -> np.ndarray:
+    """Complex basis matrix of the LSFD model, shape (n_f, 2·n_modes + n_residuals).
+
+    Columns ``2r`` and ``2r+1`` multiply Re R_r and Im R_r; then L (if ``lower``) and U
+    (if ``upper``). Each column is multiplied by ``(jω)^p``, p = 2, 1, 0 for accelerance,
+    mobility, receptance data.
+    """
+    if quantity not in FRF_FORMS:
+        raise InputError(f"`quantity` must be one of {', '.join(FRF_FORMS)}, got {quantity!r}")
+    jw = 2j * np.pi * np.asarray(frequency_hz, float)
+    lam = np.asarray(poles, complex).reshape(-1)
+    p = FRF_FORMS[quantity] + 2
+    g = jw ** p
+    a = 1.0 / (jw[:, None] - lam[None, :])
+    b = 1.0 / (jw[:, None] - np.conj(lam)[None, :])
+    cols = np.empty((jw.size, 2 * lam.size + int(lower) + int(upper)), complex)
+    cols[:, 0:2 * lam.size:2] = (a + b) * g[:, None]
+    cols[:, 1:2 * lam.size:2] = 1j * (a - b) * g[:, None]
+    k = 2 * lam.size
+    if lower:
+        cols[:, k] = g / jw ** 2
+        k += 1
+    if upper:
+        cols[:, k] = g
+    return cols
+
+
+def _solve(A: np.ndarray, Y: np.ndarray, w=None):
+    """Real least squares of complex ``A x = Y`` (x real), columns scaled; returns x, fit."""
+    if w is not None:
+        A = A * w[:, None]
+        Y = Y * w[:, None]
+    Ar = np.concatenate([A.real, A.imag], axis=0)
+    Yr = np.concatenate([Y.real, Y.imag], axis=0)
+    scale = np.sqrt(np.sum(Ar ** 2, axis=0))
+    scale[scale == 0] = 1.0
+    x, *_ = np.linalg.lstsq(Ar / scale, Yr, rcond=None)
+    return x / scale[:, None]
+
+
+def lsfd(frequency_hz, H, poles, quantity: str = "accelerance", *, lower: bool = True,
+         upper: bool = True, weights=None) -> LSFDResult:
+    """Residues and residuals of every FRF with the poles fixed.
+
+    Parameters
+    ----------
+    frequency_hz : array_like, shape (n_f,)
+        Frequencies of the lines fitted, Hz (> 0).
+    H : array_like, complex, shape (n_frf, n_f)
+        FRFs in the form ``quantity`` (SI units). An FRF set ``H[out, in, f]`` is passed
+        reshaped to ``(out·in, f)``.
+    poles : array_like, complex, shape (n_modes,)
+        Poles λ (rad/s), upper half plane.
+    quantity : {"accelerance", "mobility", "receptance"}
+        Form of ``H``.
+    lower, upper : bool
+        Fit the lower and upper residual terms.
+    weights : array_like, shape (n_f,), optional
+        Weight of each line (1 by default).
+
+    Returns
+    -------
+    LSFDResult
+        Receptance residues, residuals, the fitted FRFs and the residual sum of squares.
+    """
+    f = np.asarray(frequency_hz, float)
+    Y = np.atleast_2d(np.asarray(H, complex))
+    if Y.shape[-1] != f.size:
+        raise InputError(f"H must have {f.size} lines along its last axis, got {Y.shape}")
+    if np.any(f <= 0):
+        raise InputError("LSFD needs positive frequencies", hint="drop the DC line")
+    lam = np.asarray(poles, complex).reshape(-1)
+    A = lsfd_basis(f, lam, quantity, lower=lower, upper=upper)
+    w = None if weights is None else np.asarray(weights, float)
+    x = _solve(A, Y.T, w)  # (n_par, n_frf)
+    m = lam.size
+    res = (x[0:2 * m:2] + 1j * x[1:2 * m:2])  # (n_modes, n_frf)
+    k = 2 * m
+    lo = np.zeros(Y.shape[0])
+    up = np.zeros(Y.shape[0])
+    if lower:
+        lo = x[k]
+        k += 1
+    if upper:
+        up = x[k]
+    fitted = (A @ x).T
+    e = Y - fitted
+    if w is not None:
+        e = e * w[None, :]
+    rss = np.sum(np.abs(e) ** 2, axis=1)
+    return LSFDResult(res, lo, up, fitted, rss)
+
+
+def _poles_from_params(u: np.ndarray, w0: np.ndarray) -> np.ndarray:
+    """Poles from the refinement parameters: u = [ln(ωn/ω0), ζ-like] per mode."""
+    wn = w0 * np.exp(u[0::2])
+    z = u[1::2]
+    return -z * wn + 1j * wn * np.sqrt(np.clip(1 - z * z, 1e-12, None))
+
+
+def refine_poles(frequency_hz, H, poles, quantity: str = "accelerance", *,
+                 frf_weights=None, lower: bool = True, upper: bool = True,
+                 max_nfev: int | None = None) -> np.ndarray:
+    """Refine poles by nonlinear least squares on all FRFs (variable projection).
+
+    The residues and residuals are eliminated (for given poles they follow from :func:`lsfd`),
+    so the cost is the weighted LSFD residual as a function of the 2·n_modes pole parameters
+    (ln ωn and ζ of each mode) only. Started from the poles of the stabilisation diagram, this is
+    the maximum-likelihood estimate under white noise of the weights' level per FRF.
+
+    Parameters
+    ----------
+    frequency_hz, H, poles, quantity, lower, upper
+        As :func:`lsfd`.
+    frf_weights : array_like, shape (n_frf,), optional
+        Weight of each FRF (1/noise level), 1 by default.
+    max_nfev : int, optional
+        Limit on cost evaluations.
+
+    Returns
+    -------
+    ndarray, complex, shape (n_modes,)
+        Refined poles (upper half plane); the start where the refinement failed.
+    """
+    from scipy.optimize import least_squares
+
+    f = np.asarray(frequency_hz, float)
+    Y = np.atleast_2d(np.asarray(H, complex))
+    lam0 = np.asarray(poles, complex).reshape(-1)
+    if lam0.size == 0:
+        return lam0
+    wk = np.ones(Y.shape[0]) if frf_weights is None else np.asarray(frf_weights, float)
+    Yw = (Y * wk[:, None]).T  # (n_f, n_frf)
+    Yr = np.concatenate([Yw.real, Yw.imag], axis=0)
+    w0 = np.abs(lam0)
+    u0 = np.zeros(2 * lam0.size)
+    u0[1::2] = -lam0.real / w0
+
+    def resid(u):
+        lam = _poles_from_params(u, w0)
+        A = lsfd_basis(f, lam, quantity, lower=lower, upper=upper)
+        Ar = np.concatenate([A.real, A.imag], axis=0)
+        scale = np.sqrt(np.sum(Ar ** 2, axis=0))
+        scale[scale == 0] = 1.0
+        Q, _ = np.linalg.qr(Ar / scale)
+        r = Yr - Q @ (Q.T @ Yr)
+        return r.ravel()
+
+    try:
+        sol = least_squares(resid, u0, method="lm", x_scale="jac",
+                            max_nfev=max_nfev or 60 * (u0.size + 1), xtol=1e-10, ftol=1e-12)
+    except (ValueError, np.linalg.LinAlgError):  # pragma: no cover - defensive
+        return lam0
+    lam = _poles_from_params(sol.x, w0)
+    if not np.all(np.isfinite(lam)) or sol.cost > 0.5 * np.sum(resid(u0) ** 2):
+        return lam0
+    return lam

@@ -1,0 +1,241 @@
+"""Stabilisation diagram and the deterministic clustering of stable poles.
+
+A pole of order n is compared with the nearest pole of the previous order (REFERENCES.md §3):
+stable in frequency when ``|Δf|/f < 1 %``, in damping when ``|Δζ|/ζ < 5 %`` (MATLAB modalsd
+defaults), in shape when ``MAC > 0.98`` (ATA IMAT). Status letters, as test-lab software prints
+them: ``o`` new, ``f`` frequency, ``d`` frequency and damping, ``v`` frequency and shape, ``s``
+all three, ``u`` unstable (negative damping) or over-damped (ζ > ``max_damping``).
+
+:func:`cluster_poles` groups the fully stable poles across orders: repeatedly take the pole whose
+neighbourhood holds poles of the most orders, gather the nearest pole of each order within that
+neighbourhood, and stop when no neighbourhood spans enough orders. The neighbourhood is relative
+to the pole and grows with its damping (``max(0.3 %, ζ/4)`` of |λ|), so that two modes 2 % apart
+with light damping stay apart while the scatter of a heavily damped mode still clusters. The order
+of operations is fixed and ties are broken by frequency, so the result is deterministic.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["StabilisationDiagram", "stabilisation_diagram", "cluster_poles", "Cluster",
+           "write_stabilisation_csv", "CRITERIA"]
+
+#: default stability criteria
+CRITERIA = {"frequency": 0.01, "damping": 0.05, "mac": 0.98}
+
+
+@dataclass
+class StabilisationDiagram:
+    """Poles of every order with their stability status.
+
+    Attributes
+    ----------
+    orders : list of int
+    poles : list of ndarray (complex)
+        Per order, the poles (rad/s, Im > 0) whose frequency lies in the band.
+    shapes : list of ndarray (complex, (k, n_frf))
+    status : list of list of str
+    criteria : dict
+    band : (float, float)
+    """
+
+    orders: list
+    poles: list
+    shapes: list
+    status: list
+    criteria: dict
+    band: tuple
+    max_damping: float = 0.2
+
+    def to_dict(self, clusters=(), selected=()) -> dict:
+        """JSON-able lists: one entry per pole (order, frequency, damping, status)."""
+        order, freq, damp, stat = [], [], [], []
+        for n, lam, st in zip(self.orders, self.poles, self.status):
+            for p, s in zip(lam, st):
+                fr = abs(p) / (2 * math.pi)
+                order.append(int(n))
+                freq.append(float(f"{fr:.7g}"))
+                damp.append(float(f"{-p.real / abs(p):.6g}"))
+                stat.append(s)
+        return {
+            "criteria": {"frequency": self.criteria["frequency"],
+                         "damping": self.criteria["damping"], "mac": self.criteria["mac"]},
+            "band_hz": [float(self.band[0]), float(self.band[1])],
+            "orders": [int(n) for n in self.orders],
+            "order": order, "frequency_hz": freq, "damping_ratio": damp, "status": stat,
+            "clusters": [c.to_dict() for c in clusters],
+            "selected_hz": [float(f"{s:.7g}") for s in selected],
+        }
+
+
+def _mac_rows(a: np.ndarray, b: np.ndarray) -> float:
+    den = np.vdot(a, a).real * np.vdot(b, b).real
+    return float(abs(np.vdot(a, b)) ** 2 / den) if den > 0 else 0.0
+
+
+def stabilisation_diagram(per_order, band, *, criteria=None, max_damping: float = 0.2
+                          ) -> StabilisationDiagram:
+    """Stability status of every pole in ``band`` against the previous order.
+
+    Parameters
+    ----------
+    per_order : sequence of PolesAtOrder
+        Poles and residue estimates per order, increasing order.
+    band : (float, float)
+        Band, Hz; poles outside are dropped.
+    criteria : dict, optional
+        ``{"frequency": 0.01, "damping": 0.05, "mac": 0.98}`` by default.
+    max_damping : float
+        Poles more damped than this are marked ``u``.
+
+    Returns
+    -------
+    StabilisationDiagram
+    """
+    crit = dict(CRITERIA, **(criteria or {}))
+    orders, poles, shapes, status = [], [], [], []
+    prev_lam = prev_shape = None
+    for po in per_order:
+        lam = np.asarray(po.poles, complex)
+        fr = np.abs(lam) / (2 * math.pi)
+        sel = (fr >= band[0]) & (fr <= band[1])
+        lam, sh = lam[sel], np.asarray(po.shapes)[sel]
+        st = []
+        for i, p in enumerate(lam):
+            z = -p.real / abs(p)
+            if not (0 < z <= max_damping):
+                st.append("u")
+                continue
+            if prev_lam is None or prev_lam.size == 0:
+                st.append("o")
+                continue
+            j = int(np.argmin(np.abs(prev_lam - p)))
+            q = prev_lam[j]
+            fq, zq = abs(q) / (2 * math.pi), -q.real / abs(q)
+            okf = abs(fr[sel][i] - fq) / fq < crit["frequency"]
+            okd = zq > 0 and abs(z - zq) / zq < crit["damping"]
+            okv = _mac_rows(sh[i], prev_shape[j]) > crit["mac"]
+            st.append("s" if okf and okd and okv else "d" if okf and okd else
+                      "v" if okf and okv else "f" if okf else "o")
+        orders.append(int(po.order))
+        poles.append(lam)
+        shapes.append(sh)
+        status.append(st)
+        prev_lam, prev_shape = lam, sh
+    return StabilisationDiagram(orders, poles, shapes, status, crit, (float(band[0]),
+                                float(band[1])), max_damping)
+
+
+@dataclass
+class Cluster:
+    """Stable poles of one physical mode across orders."""
+
+    pole: complex
+    members: list = field(default_factory=list)  # (order, pole)
+    shape: np.ndarray | None = None
+
+    @property
+    def frequency_hz(self) -> float:
+        """Undamped natural frequency of the centre, Hz."""
+        return abs(self.pole) / (2 * math.pi)
+
+    @property
+    def damping_ratio(self) -> float:
+        """Damping ratio of the centre."""
+        return -self.pole.real / abs(self.pole)
+
+    @property
+    def n_orders(self) -> int:
+        """How many orders the cluster spans."""
+        return len(self.members)
+
+    def to_dict(self) -> dict:
+        """JSON-able summary."""
+        return {"frequency_hz": float(f"{self.frequency_hz:.7g}"),
+                "damping_ratio": float(f"{self.damping_ratio:.6g}"),
+                "n_orders": self.n_orders,
+                "orders": [int(n) for n, _ in self.members]}
+
+
+def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = None,
+                  statuses=("s",), rel_tol: float = 0.003, damping_tol: float = 0.25) -> list:
+    """Group stable poles across orders; clusters that span at least ``min_orders`` orders.
+
+    Parameters
+    ----------
+    diagram : StabilisationDiagram
+    min_orders : int, optional
+        Persistence needed, default ``max(3, 15 % of the orders)``.
+    statuses : tuple of str
+        Which statuses count as stable.
+    rel_tol, damping_tol : float
+        Neighbourhood radius ``max(rel_tol, damping_tol·ζ)·|λ|``.
+
+    Returns
+    -------
+    list of Cluster
+        Sorted by frequency; centre = median frequency and median damping of the members.
+    """
+    n_ord = len(diagram.orders)
+    if min_orders is None:
+        min_orders = max(3, int(math.ceil(0.15 * n_ord)))
+    lam_l, ord_l, sh_l = [], [], []
+    for k, (lam, st, sh) in enumerate(zip(diagram.poles, diagram.status, diagram.shapes)):
+        for i, s in enumerate(st):
+            if s in statuses:
+                lam_l.append(lam[i])
+                ord_l.append(k)
+                sh_l.append(sh[i])
+    if not lam_l:
+        return []
+    lam = np.array(lam_l)
+    ordk = np.array(ord_l)
+    zeta = -lam.real / np.abs(lam)
+    radius = np.maximum(rel_tol, damping_tol * zeta) * np.abs(lam)
+    dist = np.abs(lam[:, None] - lam[None, :])
+    within = dist <= radius[:, None]
+    alive = np.ones(lam.size, bool)
+    clusters = []
+    while alive.any():
+        best, best_n = -1, 0
+        for i in np.flatnonzero(alive):
+            n = np.unique(ordk[within[i] & alive]).size
+            if n > best_n or (n == best_n and best >= 0 and lam[i].imag < lam[best].imag):
+                best, best_n = i, n
+        if best_n < min_orders:
+            break
+        members = []
+        for k in np.unique(ordk[within[best] & alive]):
+            cand = np.flatnonzero(within[best] & alive & (ordk == k))
+            j = cand[np.argmin(dist[best, cand])]
+            members.append(j)
+        members = np.array(members)
+        # centre: median frequency and damping
+        wn = np.median(np.abs(lam[members]))
+        z = np.median(zeta[members])
+        centre = complex(-z * wn, wn * math.sqrt(1 - z * z))
+        top = members[np.argmax(ordk[members])]
+        clusters.append(Cluster(centre, [(diagram.orders[ordk[j]], complex(lam[j]))
+                                         for j in members], np.asarray(sh_l[top])))
+        alive[members] = False
+        # a pole that was within the neighbourhood but not taken is dropped too: it belongs to
+        # this mode's scatter (one per order was kept)
+        alive[within[best]] = False
+    clusters.sort(key=lambda c: c.frequency_hz)
+    return clusters
+
+
+def write_stabilisation_csv(data: dict, path) -> None:
+    """Write the diagram of :meth:`StabilisationDiagram.to_dict` as CSV (one row per pole)."""
+    sel = [float(s) for s in data.get("selected_hz", [])]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["order", "frequency_hz", "damping_ratio", "status"])
+        for row in zip(data["order"], data["frequency_hz"], data["damping_ratio"], data["status"]):
+            w.writerow(row)
+        if sel:
+            fh.write("# selected_hz: " + ", ".join(f"{s:.7g}" for s in sel) + "\n")
