@@ -80,6 +80,225 @@ def main(debug):
     """
 
 
+# ---------------------------------------------------------------------------------------------
+# shared options
+
+
+def layout_options(func):
+    """Options that say where the data are in files of other layouts (DESIGN.md §4.1, §4.2)."""
+    opts = [
+        click.option("--force", "force", metavar="PATH",
+                     help="HDF5 dataset (or CSV column) holding the hammer force."),
+        click.option("--response", "response", metavar="PATH", multiple=True,
+                     help="HDF5 dataset of one response channel (repeatable)."),
+        click.option("--fs", type=float, metavar="HZ", help="Sample rate, Hz, when the file has none."),
+        click.option("--fs-attr", metavar="NAME", help="HDF5 attribute holding the sample rate, Hz."),
+        click.option("--force-column", metavar="NAME", help="CSV column of the force (default 'force')."),
+    ]
+    for o in reversed(opts):
+        func = o(func)
+    return func
+
+
+def trigger_options(func):
+    """Hit segmentation options."""
+    opts = [
+        click.option("--threshold", type=float, metavar="N",
+                     help="Trigger level on the force, N (default: 10 % of the largest hit)."),
+        click.option("--pretrigger", "pretrigger_s", type=float, metavar="S",
+                     help="Time kept before each trigger, s (default 2 % of the frame, ≤ 0.05 s)."),
+        click.option("--frame", "frame_s", type=float, metavar="S",
+                     help="Frame length per hit, s (default: the time between hits)."),
+        click.option("--holdoff", "holdoff_s", type=float, default=0.5, show_default=True,
+                     metavar="S", help="Trigger re-arm time, s."),
+    ]
+    for o in reversed(opts):
+        func = o(func)
+    return func
+
+
+def frf_options(func):
+    """FRF estimation options."""
+    opts = [
+        click.option("--estimator", type=click.Choice(["H1", "H2", "Hv"]), default="H1",
+                     show_default=True, help="H1 = Gfx/Gff, H2 = Gxx/Gxf, Hv = geometric mean."),
+        click.option("--exp-window", default="auto", show_default=True, metavar="auto|off|TAU_S",
+                     help="Exponential window: only when the response has not decayed (auto), "
+                          "never (off), or with this time constant in s."),
+        click.option("--no-force-window", "force_window", is_flag=True, flag_value=False,
+                     default=True, help="Do not apply the force window."),
+        click.option("--keep-all", is_flag=True, help="Keep hits that fail the quality checks."),
+    ]
+    for o in reversed(opts):
+        func = o(func)
+    return func
+
+
+def _exp_window(value: str):
+    if value in ("auto", "off"):
+        return value
+    try:
+        return float(value)
+    except ValueError:
+        raise click.BadParameter("must be auto, off or a time constant in s",
+                                 param_hint="--exp-window") from None
+
+
+def _table(rows, header) -> str:
+    """Plain text table, columns left-aligned."""
+    rows = [[str(c) for c in r] for r in rows]
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h)
+              for i, h in enumerate(header)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths)).rstrip()]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# info, frf, simulate
+
+
+@main.command()
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@layout_options
+@trigger_options
+@json_option
+@handle_errors
+def info(files, as_json, **opts):
+    """What is in a capture or FRF file, and what the hit QA found.
+
+    Prints the sample rate, duration, channels and units, and for each hit its peak force,
+    pulse width and quality flags (double hit, overload, force outlier).
+    """
+    from .pipeline import describe
+
+    worst = 0
+    for path in files:
+        try:
+            d = describe(path, **opts)
+        except ModaltoolError as exc:
+            if len(files) == 1:
+                raise
+            click.echo(f"Error: {exc.with_file(path).message}", err=True)
+            worst = max(worst, exc.exit_status)
+            continue
+        if as_json:
+            echo_json(d)
+            continue
+        if d["kind"] == "frf":
+            click.echo(f"{d['file']}: FRF set, {d['estimator']} {d['quantity']} [{d['unit']}] "
+                       f"over {d['n_averages']} averages")
+            click.echo(f"  {d['n_lines']} lines, {d['band_hz'][0]:.4g}-{d['band_hz'][1]:.4g} Hz "
+                       f"(df {d['df_hz']:.4g} Hz); min coherence {d['min_coherence']:.3f}")
+            click.echo(f"  outputs: {', '.join(d['outputs'])}; inputs: {', '.join(d['inputs'])}")
+            continue
+        f = d["force"]
+        click.echo(f"{d['file']}: capture, {d['sample_rate_hz']:g} Hz, {d['duration_s']:.6g} s "
+                   f"({d['n_samples']} samples)")
+        click.echo(f"  force    {f['name']} [{f['unit']}]")
+        click.echo("  response " + ", ".join(f"{c['name']} [{c['unit']}]" for c in d["channels"]))
+        rows = [[h["hit"], f"{h['start_s']:.3f}", f"{h['peak_force_n']:.4g}",
+                 f"{h['pulse_width_s'] * 1e3:.2f}", "; ".join(h["flags"]) or "ok"]
+                for h in d["hits"]]
+        click.echo(f"  hits (frame {d['frame_s']:.4g} s):")
+        click.echo("\n".join("    " + line for line in
+                             _table(rows, ["hit", "start s", "peak N", "width ms", "QA"]).split("\n")))
+        for h in d["hits_dropped"]:
+            click.echo(f"    dropped: hit at {h['start_s']:.3f} s: {h['reason']}")
+        click.echo(f"  {d['usable_hits']} of {len(d['hits'])} hits usable")
+    if worst:
+        click.get_current_context().exit(worst)
+
+
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False),
+              help="FRF file to write (.h5).")
+@click.option("--form", type=click.Choice(["accelerance", "mobility", "receptance"]),
+              default="accelerance", show_default=True, help="FRF form to store.")
+@frf_options
+@trigger_options
+@layout_options
+@json_option
+@handle_errors
+def frf(file, out, form, estimator, exp_window, force_window, keep_all, as_json, **opts):
+    """FRFs and coherence of a capture, averaged over its usable hits, written to OUT."""
+    from .pipeline import frf_from_file, save_frf
+    from .atomic import check_output_path
+
+    check_output_path(out, [file])
+    res = frf_from_file(file, estimator=estimator, exp_window=_exp_window(exp_window),
+                        force_window=force_window, keep_all=keep_all, form=form, **opts)
+    save_frf(res, out, [file])
+    band = res.meta.get("excited_band_hz")
+    summary = {"file": str(file), "output": str(out), "estimator": res.estimator,
+               "quantity": res.quantity, "n_averages": res.n_averages,
+               "hits_used": res.meta.get("hits_used"), "hits_rejected": res.meta.get("hits_rejected"),
+               "n_lines": int(res.frequency.size),
+               "band_hz": [float(res.frequency[0]), float(res.frequency[-1])],
+               "excited_band_hz": band,
+               "exponential_tau_s": next((p.get("exponential_tau_s") for p in res.processing
+                                          if p.get("step") == "window"), None),
+               "outputs": [c.name for c in res.outputs], "inputs": [c.name for c in res.inputs]}
+    if band:
+        sel = (res.frequency >= band[0]) & (res.frequency <= band[1])
+        summary["min_coherence_in_band"] = float(res.coherence[..., sel].min())
+    if as_json:
+        echo_json(summary)
+        return
+    click.echo(f"wrote {out}: {res.n_out} outputs x {res.n_in} input, {res.frequency.size} lines "
+               f"{res.frequency[0]:.4g}-{res.frequency[-1]:.4g} Hz, {res.estimator} {res.quantity} "
+               f"over {res.n_averages} hits")
+    if band:
+        click.echo(f"  excited band {band[0]:.4g}-{band[1]:.4g} Hz, min coherence there "
+                   f"{summary['min_coherence_in_band']:.3f}")
+    if summary["exponential_tau_s"]:
+        click.echo(f"  exponential window tau {summary['exponential_tau_s']:.4g} s "
+                   "(the fit removes its damping)")
+
+
+@main.command()
+@click.argument("model", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False),
+              help="Capture file to write (.h5 or .csv).")
+@click.option("--hits", "n_hits", type=int, default=5, show_default=True, help="Number of hits.")
+@click.option("--fs", type=float, default=1024.0, show_default=True, help="Sample rate, Hz.")
+@click.option("--frame", "frame_s", type=float, metavar="S",
+              help="Time between hits, s (default: long enough for the slowest mode to decay).")
+@click.option("--pulse", "pulse_ms", type=float, default=4.0, show_default=True,
+              help="Half-sine hammer pulse width, ms.")
+@click.option("--peak-force", type=float, default=300.0, show_default=True, help="Peak force, N.")
+@click.option("--noise-force", type=float, default=0.0, show_default=True,
+              help="RMS noise on the force, N.")
+@click.option("--noise-response", type=float, default=0.0, show_default=True,
+              help="RMS noise on each response, m/s².")
+@click.option("--double-hit", type=int, metavar="HIT", help="Give this hit a second pulse.")
+@click.option("--overload", metavar="CHANNEL", help="Let this response channel clip in one hit.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@json_option
+@handle_errors
+def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force, noise_response,
+             double_hit, overload, seed, as_json):
+    """A synthetic bump test of the modal model in MODEL (a modal report), written to OUT.
+
+    `simulate` and `fit` are inverses: `modaltool fit OUT` recovers MODEL.
+    """
+    from .pipeline import simulate_file
+
+    cap = simulate_file(model, out, n_hits=n_hits, fs=fs, frame_s=frame_s,
+                        pulse_s=pulse_ms * 1e-3, peak_force=peak_force, noise_force=noise_force,
+                        noise_response=noise_response, double_hit=double_hit,
+                        overload=overload, seed=seed)
+    summary = {"model": str(model), "output": str(out), "sample_rate_hz": cap.fs,
+               "n_hits": n_hits, "duration_s": cap.duration,
+               "channels": [c.name for c in cap.response_channels]}
+    if as_json:
+        echo_json(summary)
+    else:
+        click.echo(f"wrote {out}: {n_hits} hits, {cap.duration:.6g} s at {cap.fs:g} Hz, "
+                   f"force {cap.force_channel.name}, response {', '.join(summary['channels'])}")
+
+
 def run():  # pragma: no cover - console entry helper
     """Entry point used by ``python -m modaltool``."""
     main(prog_name="modaltool")

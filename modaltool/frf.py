@@ -5,16 +5,20 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from .capture import Channel, readonly
-from .errors import InputError
+from .errors import HitRejectedWarning, InputError, LowCoherenceWarning
 from .units import FRF_FORMS, convert_frf_form
 
 __all__ = ["FRFSet", "ESTIMATORS", "estimate_frf", "spectra_to_frf", "excited_band"]
+
+#: median coherence over the excited band below which a channel gets a LowCoherenceWarning
+LOW_COHERENCE = 0.9
 
 #: estimator name -> formula, as written in outputs
 ESTIMATORS = {
@@ -251,6 +255,13 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
     ------
     InputError
         No impact in the force, fewer than 2 usable hits, bad option values.
+
+    Warns
+    -----
+    HitRejectedWarning
+        For each rejected hit, with its reason (not when ``use_hits`` is given).
+    LowCoherenceWarning
+        For a channel whose median coherence over the excited band is below 0.9.
     """
     from . import __version__
     from .capture import Capture
@@ -281,6 +292,10 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
         raise exc.with_file(source) if source else exc
     qa = check_hits(seg)
     kept, rejected = select_hits(qa, keep_all=keep_all, use_hits=use_hits, file=source)
+    if use_hits is None:
+        for r in rejected:
+            warnings.warn(f"hit {r['hit']} rejected: {r['reason']}", HitRejectedWarning,
+                          stacklevel=2)
     fs, n = seg.fs, seg.n_samples
     pulses = {h: pulse_of(seg.force[h]) for h in kept}
     trig = min(p[1] for p in pulses.values())
@@ -327,8 +342,13 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
         if p:
             H[c] = H[c] * jw ** p
     band = excited_band(freq, Gff)
-    if k < 2:
-        coh = np.ones_like(coh)
+    if use_hits is None:
+        in_band = (freq >= band[0]) & (freq <= band[1])
+        for c, ch in enumerate(seg.response_channels):
+            med = float(np.median(coh[c, in_band]))
+            if med < LOW_COHERENCE:
+                warnings.warn(f"low coherence on {ch.name}: median {med:.2f} over the excited band "
+                              f"{band[0]:.3g}-{band[1]:.3g} Hz", LowCoherenceWarning, stacklevel=2)
     steps = (
         {"step": "segment", "n_hits_found": seg.n_hits, "frame_s": n / fs,
          "pretrigger_s": seg.meta.get("pretrigger_s"), "holdoff_s": holdoff_s,

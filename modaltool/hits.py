@@ -151,7 +151,8 @@ def segment(capture: Capture, *, threshold: float | None = None, pretrigger_s: f
         Time kept before each trigger, s. Default: 2 % of the frame, at most 0.05 s.
     frame_s : float, optional
         Frame length, s. Default: the shortest time between triggers (so frames never overlap),
-        and what is left after the last trigger when there is only one.
+        shortened to what is left after the last trigger when that is at least half of it (so
+        the last hit is kept), and what is left after the trigger when there is only one hit.
     holdoff_s : float
         Re-arm time of the trigger, s (default 0.5).
 
@@ -181,6 +182,10 @@ def segment(capture: Capture, *, threshold: float | None = None, pretrigger_s: f
         pre = int(round(min(0.02 * gap, 0.05 * fs))) if pretrigger_s is None else \
             int(round(pretrigger_s * fs))
         frame = gap if trig.size > 1 else gap + min(pre, int(trig[0]))
+        # keep the last hit when the record ends a little before a full gap after it
+        left = n - (int(trig[-1]) - pre)
+        if trig.size > 1 and left < frame and left >= 0.5 * gap:
+            frame = left
     else:
         frame = int(round(frame_s * fs))
         pre = int(round(min(0.02 * frame, 0.05 * fs))) if pretrigger_s is None else \

@@ -5,7 +5,7 @@ import pytest
 from conftest import kr16_like, sdof
 from test_modal import two_dof_modal
 
-from modaltool.errors import InputError
+from modaltool.errors import HitRejectedWarning, InputError, LowCoherenceWarning
 from modaltool.frf import FRFSet, estimate_frf, excited_band, spectra_to_frf
 from modaltool.modal import synthesize
 from modaltool.synth import simulate
@@ -77,6 +77,11 @@ class TestEstimators:
         np.testing.assert_allclose(np.abs(hv.H), np.sqrt(np.abs(h1.H) * np.abs(h2.H)), rtol=1e-10)
         assert hv.processing[3]["formula"].startswith("Hv = Gfx/|Gfx|*sqrt(Gxx/Gff)")
 
+    def test_low_coherence_warned(self):
+        cap = simulate(kr16_like(), n_hits=4, noise_response=2.0, seed=1)
+        with pytest.warns(LowCoherenceWarning, match="low coherence on tcp:"):
+            estimate_frf(cap)
+
     def test_bad_estimator(self, sdof_model):
         cap = simulate(sdof_model, n_hits=2, fs=512.0)
         with pytest.raises(InputError, match="`estimator` must be one of H1, H2, Hv"):
@@ -116,7 +121,8 @@ class TestHitsAndWindows:
 
     def test_double_hit_rejected(self):
         cap = simulate(kr16_like(), n_hits=4, double_hit=2)
-        frf = estimate_frf(cap)
+        with pytest.warns(HitRejectedWarning, match="hit 2 rejected: double hit"):
+            frf = estimate_frf(cap)
         assert frf.meta["hits_used"] == [0, 1, 3]
         assert "double hit" in frf.meta["hits_rejected"][0]["reason"]
         kept = estimate_frf(cap, keep_all=True)
@@ -124,7 +130,8 @@ class TestHitsAndWindows:
 
     def test_overload_rejected(self):
         cap = simulate(kr16_like(), n_hits=4, overload="tcp:+Z", overload_hit=1)
-        frf = estimate_frf(cap)
+        with pytest.warns(HitRejectedWarning, match="hit 1 rejected: overload on tcp:"):
+            frf = estimate_frf(cap)
         assert frf.meta["hits_used"] == [0, 2, 3]
         assert "overload on tcp:+Z" in frf.meta["hits_rejected"][0]["reason"]
 

@@ -61,6 +61,13 @@ class TestTrigger:
         assert seg.n_hits == 2
         assert "record ends" in seg.meta["hits_dropped"][0]["reason"]
 
+    def test_last_hit_kept_when_record_ends_a_little_early(self):
+        f = np.zeros(3000)
+        f[[100, 1100, 2100]] = 50.0  # 1 s between hits, 0.9 s after the last
+        seg = segment(_continuous(f))
+        assert seg.n_hits == 3 and "hits_dropped" not in seg.meta
+        assert seg.n_samples == 3000 - (2100 - int(round(0.02 * 1000)))
+
     def test_pretrigger_longer_than_frame(self):
         f = np.zeros(3000)
         f[[500, 1500]] = 50.0

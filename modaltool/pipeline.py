@@ -1,0 +1,178 @@
+"""File-level library calls behind the commands: each command is one call here.
+
+``describe`` (``modaltool info``), ``frf_from_file`` (``modaltool frf``, and the FRF step of
+``fit``), ``save_frf``, ``simulate_file`` (``modaltool simulate``).
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_output, check_output_path
+from .errors import InputError, ModaltoolError
+
+__all__ = ["describe", "frf_from_file", "save_frf", "save_capture", "simulate_file",
+           "file_sha256", "READ_OPTIONS"]
+
+#: options of read_capture that the commands pass through
+READ_OPTIONS = ("force", "response", "fs", "fs_attr", "force_column")
+
+
+def file_sha256(path) -> str:
+    """SHA-256 of a file's bytes, hex."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _read_opts(opts: dict) -> dict:
+    return {k: v for k, v in opts.items() if k in READ_OPTIONS and v not in (None, ())}
+
+
+def _frf_summary(frf) -> dict:
+    lo, hi = float(frf.frequency[0]), float(frf.frequency[-1])
+    return {"kind": "frf", "estimator": frf.estimator, "quantity": frf.quantity,
+            "unit": frf.unit, "n_averages": frf.n_averages, "n_lines": int(frf.frequency.size),
+            "band_hz": [lo, hi], "df_hz": float(frf.frequency[1] - frf.frequency[0]),
+            "outputs": [c.name for c in frf.outputs], "inputs": [c.name for c in frf.inputs],
+            "min_coherence": float(frf.coherence.min())}
+
+
+def describe(path, **opts) -> dict:
+    """What is in a capture or FRF file, and what the hit QA finds.
+
+    Parameters
+    ----------
+    path : path-like
+        Capture (HDF5, CSV) or FRF file.
+    **opts
+        Layout options of :func:`modaltool.io.read_capture` (``force``, ``response``, ``fs``,
+        ``fs_attr``, ``force_column``) and trigger options of :func:`modaltool.hits.segment`
+        (``threshold``, ``pretrigger_s``, ``frame_s``, ``holdoff_s``).
+
+    Returns
+    -------
+    dict
+        For a capture: ``file``, ``kind``, ``sample_rate_hz``, ``duration_s``, ``n_samples``,
+        ``force`` and ``channels`` (name, quantity, unit), ``hits`` (per hit: start, peak force,
+        pulse width, flags), ``hits_dropped``, ``usable_hits``. For an FRF file: its estimator,
+        lines, band and channels.
+    """
+    from .hits import prepare_hits
+    from .io import file_kind, read_capture, read_frf
+
+    path = Path(path)
+    if file_kind(path) == "frf":
+        out = {"file": str(path)}
+        out.update(_frf_summary(read_frf(path)))
+        return out
+    cap = read_capture(path, **_read_opts(opts))
+    trig = {k: opts[k] for k in ("threshold", "pretrigger_s", "frame_s", "holdoff_s")
+            if opts.get(k) is not None}
+    try:
+        seg, qa = prepare_hits(cap, **trig)
+    except ModaltoolError as exc:
+        raise exc.with_file(path)
+    fc = cap.force_channel
+    return {
+        "file": str(path), "kind": "capture", "sample_rate_hz": cap.fs,
+        "duration_s": cap.n_hits * cap.duration, "n_samples": cap.n_hits * cap.n_samples,
+        "segmented_in_file": bool(cap.segmented),
+        "force": {"name": fc.name, "point": fc.point, "direction": list(fc.direction),
+                  "unit": fc.unit},
+        "channels": [{"name": c.name, "quantity": c.quantity, "unit": c.unit}
+                     for c in cap.response_channels],
+        "frame_s": seg.duration,
+        "hits": [q.as_dict() for q in qa],
+        "hits_dropped": seg.meta.get("hits_dropped", []),
+        "usable_hits": sum(q.ok for q in qa),
+    }
+
+
+def frf_from_file(path, *, estimator: str = "H1", force_window: bool = True, exp_window="auto",
+                  keep_all: bool = False, form: str = "accelerance", threshold=None,
+                  pretrigger_s=None, frame_s=None, holdoff_s: float = 0.5, **read_opts):
+    """FRFs of a capture file (read, segment, QA, windows, estimate), or an FRF file as it is.
+
+    Parameters are those of :func:`modaltool.frf.estimate_frf` and the layout options of
+    :func:`modaltool.io.read_capture`.
+
+    Returns
+    -------
+    FRFSet
+        ``meta["source"]`` = ``{"path", "sha256"}`` of the file.
+    """
+    from dataclasses import replace
+
+    from .frf import estimate_frf
+    from .io import file_kind, read_capture, read_frf
+
+    path = Path(path)
+    source = {"path": str(path), "sha256": file_sha256(path)} if path.is_file() else None
+    if file_kind(path) == "frf":
+        frf = read_frf(path)
+        if form != frf.quantity:
+            frf = frf.to(form)
+    else:
+        cap = read_capture(path, **_read_opts(read_opts))
+        try:
+            frf = estimate_frf(cap, estimator=estimator, force_window=force_window,
+                               exp_window=exp_window, keep_all=keep_all, form=form,
+                               threshold=threshold, pretrigger_s=pretrigger_s, frame_s=frame_s,
+                               holdoff_s=holdoff_s)
+        except ModaltoolError as exc:
+            raise exc.with_file(path)
+    meta = dict(frf.meta)
+    meta["source"] = source
+    return replace(frf, meta=meta)
+
+
+def save_frf(frf, out, inputs=()) -> Path:
+    """Write an FRF set atomically (format by suffix); refuses to overwrite an input."""
+    from .io import write_frf
+
+    with atomic_output(out, inputs) as tmp:
+        write_frf(frf, tmp)
+    return Path(out)
+
+
+def save_capture(capture, out, inputs=()) -> Path:
+    """Write a capture atomically (format by suffix); refuses to overwrite an input."""
+    from .io import write_capture
+
+    with atomic_output(out, inputs) as tmp:
+        write_capture(capture, tmp)
+    return Path(out)
+
+
+def simulate_file(model_path, out, **opts):
+    """``modaltool simulate``: read a modal model (a report), simulate a bump test, write it.
+
+    Parameters
+    ----------
+    model_path : path-like
+        Modal report (DESIGN.md §4.5); a minimal hand-written one will do.
+    out : path-like
+        Capture file to write (``.h5`` or ``.csv``).
+    **opts
+        Options of :func:`modaltool.synth.simulate`.
+
+    Returns
+    -------
+    Capture
+    """
+    from .report import read_report
+    from .synth import simulate
+
+    check_output_path(out, [model_path])
+    model = read_report(model_path)
+    try:
+        cap = simulate(model, **opts)
+    except ModaltoolError as exc:
+        raise exc.with_file(model_path)
+    save_capture(cap, out, [model_path])
+    return cap
