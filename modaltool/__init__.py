@@ -19,6 +19,33 @@ from .errors import (  # noqa: E402
 from .frf import FRFSet  # noqa: E402
 from .modal import ModalModel, Mode, mac, mpc, synthesize  # noqa: E402
 
+#: public name -> module it lives in, imported on first use (keeps `import modaltool` light)
+_LAZY = {
+    "read_capture": "io", "write_capture": "io", "read_frf": "io", "write_frf": "io",
+    "file_kind": "io",
+    "estimate_frf": "frf",
+    "segment": "hits", "check_hits": "hits", "prepare_hits": "hits",
+    "simulate": "synth",
+    "describe": "pipeline", "frf_from_file": "pipeline", "simulate_file": "pipeline",
+    "read_report": "report", "write_report": "report", "report_text": "report",
+}
+
+
+def __getattr__(name):
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'modaltool' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f".{mod}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
+
 __all__ = [
     "__version__",
     "Capture",

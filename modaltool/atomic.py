@@ -35,6 +35,16 @@ def check_output_path(out, inputs=()) -> Path:
     return out
 
 
+def _mode_for(out: Path) -> int:
+    """Permissions of the file being replaced, else what a plain ``open`` would give."""
+    try:
+        return out.stat().st_mode & 0o7777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
 @contextlib.contextmanager
 def atomic_output(out, inputs=()):
     """Context manager yielding a temporary path; on success it replaces ``out``.
@@ -58,6 +68,7 @@ def atomic_output(out, inputs=()):
     tmp = Path(tmp)
     try:
         yield tmp
+        os.chmod(tmp, _mode_for(out))
         os.replace(tmp, out)
     except BaseException:
         with contextlib.suppress(OSError):
