@@ -299,6 +299,118 @@ def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force,
                    f"force {cap.force_channel.name}, response {', '.join(summary['channels'])}")
 
 
+# ---------------------------------------------------------------------------------------------
+# fit
+
+
+def _parse_band(value):
+    if value is None:
+        return None
+    try:
+        lo, hi = (float(x) for x in value.replace(",", ":").split(":"))
+    except ValueError:
+        raise click.BadParameter("must be FMIN:FMAX in Hz, e.g. 5:200", param_hint="--band") from None
+    return (lo, hi)
+
+
+def _parse_near(value):
+    if value is None:
+        return None
+    try:
+        return [float(x) for x in value.split(",") if x.strip()]
+    except ValueError:
+        raise click.BadParameter("must be frequencies in Hz, e.g. 15,41.5", param_hint="--near") from None
+
+
+@main.command()
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out", type=click.Path(dir_okay=False),
+              help="Modal report to write (.yaml); one input file only.")
+@click.option("--out-dir", type=click.Path(file_okay=False),
+              help="Folder for the reports, one <stem>.report.yaml per input.")
+@click.option("--method", type=click.Choice(["lscf", "rfp"]), default="lscf", show_default=True,
+              help="Pole estimator: pLSCF (PolyMAX) or global rational-fraction polynomial.")
+@click.option("--band", metavar="FMIN:FMAX",
+              help="Band to fit, Hz (default: the excited band where coherence is good; for an "
+                   "FRF file its whole range).")
+@click.option("--n-modes", type=int, help="Keep the N most significant modes.")
+@click.option("--near", metavar="F1,F2,...", help="Keep the stable pole nearest each frequency, Hz.")
+@click.option("--max-order", type=int, help="Highest model order (default: from the peak count).")
+@click.option("--stabilisation", "stab_csv", type=click.Path(dir_okay=False),
+              help="Write the stabilisation diagram as CSV (one input file only).")
+@frf_options
+@trigger_options
+@layout_options
+@json_option
+@handle_errors
+def fit(files, out, out_dir, method, band, n_modes, near, max_order, stab_csv, estimator,
+        exp_window, force_window, keep_all, threshold, pretrigger_s, frame_s, holdoff_s,
+        as_json, **layout):
+    """Modes of captures or FRF files: frequency, damping, modal mass, shape — automatically.
+
+    FILE is a capture (the FRF step runs with its defaults) or an FRF file. The table of modes
+    is printed; the report is written only with -o (one file) or --out-dir (one report per
+    file). Several files: one failing does not stop the others; the exit status is the worst.
+    """
+    from pathlib import Path
+
+    from .atomic import atomic_output, check_output_path
+    from .fitting import fit_file
+    from .fitting.files import mode_rows
+    from .fitting.stabilisation import write_stabilisation_csv
+    from .report import write_report
+
+    if out and out_dir:
+        raise click.UsageError("give -o or --out-dir, not both")
+    if (out or stab_csv) and len(files) > 1:
+        raise click.UsageError("-o and --stabilisation take one input file; use --out-dir")
+    if out_dir and not Path(out_dir).is_dir():
+        raise click.UsageError(f"--out-dir {out_dir}: folder does not exist")
+    band_t, near_l = _parse_band(band), _parse_near(near)
+    frf_opts = {"exp_window": _exp_window(exp_window), "force_window": force_window,
+                "keep_all": keep_all, "threshold": threshold, "pretrigger_s": pretrigger_s,
+                "frame_s": frame_s, "holdoff_s": holdoff_s}
+    frf_opts = {k: v for k, v in frf_opts.items() if v is not None}
+    worst, summaries = 0, []
+    for path in files:
+        try:
+            target = out or (str(Path(out_dir) / (Path(path).stem + ".report.yaml"))
+                             if out_dir else None)
+            if target:
+                check_output_path(target, files)
+            if stab_csv:
+                check_output_path(stab_csv, files)
+            model = fit_file(path, method=method, band=band_t, n_modes=n_modes, near=near_l,
+                             max_order=max_order, estimator=estimator, frf_opts=frf_opts,
+                             layout=layout)
+            if target:
+                write_report(model, target, inputs=files)
+            if stab_csv:
+                with atomic_output(stab_csv, inputs=files) as tmp:
+                    write_stabilisation_csv(model.meta["stabilisation"], tmp)
+        except ModaltoolError as exc:
+            if len(files) == 1:
+                raise
+            click.echo(f"Error: {exc.with_file(path).message}", err=True)
+            worst = max(worst, exc.exit_status)
+            continue
+        header, rows, js = mode_rows(model)
+        fm = model.meta["fit"]
+        summary = {"file": str(path), "output": target, "method": model.method,
+                   "band_hz": list(model.band), "fit_error": fm.get("fit_error"), "modes": js}
+        if as_json:
+            summaries.append(summary)
+            continue
+        click.echo(f"{path}: {len(model.modes)} modes, {model.method}, band "
+                   f"{model.band[0]:.4g}-{model.band[1]:.4g} Hz, fit error {fm['fit_error']:.3g}"
+                   + (f" -> {target}" if target else ""))
+        click.echo("\n".join("  " + line for line in _table(rows, header).split("\n")))
+    if as_json:
+        echo_json(summaries[0] if len(files) == 1 and summaries else summaries)
+    if worst:
+        click.get_current_context().exit(worst)
+
+
 def run():  # pragma: no cover - console entry helper
     """Entry point used by ``python -m modaltool``."""
     main(prog_name="modaltool")
