@@ -6,6 +6,7 @@ The one entry point is :func:`fit_modes` (FRFs → :class:`~modaltool.modal.Moda
 from __future__ import annotations
 
 from .core import choose_band, fit_modes, window_tau
+from .files import fit_file
 from .jackknife import fit_capture
 
-__all__ = ["fit_modes", "fit_capture", "choose_band", "window_tau"]
+__all__ = ["fit_modes", "fit_capture", "fit_file", "choose_band", "window_tau"]

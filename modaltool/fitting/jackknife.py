@@ -33,7 +33,8 @@ def _refit_poles(frf, band, poles):
     return refine_poles(f, Y, poles, "accelerance", frf_weights=wk)
 
 
-def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, **fit_opts):
+def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, frf_opts=None,
+                **fit_opts):
     """Modes of an impact-test capture: :func:`~modaltool.frf.estimate_frf` then
     :func:`fit_modes`, and with 3 or more hits used a leave-one-hit-out standard deviation of
     each mode's frequency and damping.
@@ -46,6 +47,9 @@ def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, **fit
         FRF estimator (``"H1"``, ``"H2"``, ``"Hv"``).
     jackknife : bool
         Compute the jackknife uncertainties (one extra FRF estimate and pole refinement per hit).
+    frf_opts : dict, optional
+        Further options of :func:`~modaltool.frf.estimate_frf` (``exp_window``,
+        ``force_window``, ``keep_all``, trigger settings).
     **fit_opts
         ``method``, ``band``, ``n_modes``, ``near``, ``max_order`` of :func:`fit_modes`.
 
@@ -57,7 +61,8 @@ def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, **fit
     """
     from ..frf import estimate_frf
 
-    frf = estimate_frf(capture, estimator=estimator)
+    frf_opts = dict(frf_opts or {})
+    frf = estimate_frf(capture, estimator=estimator, **frf_opts)
     model = fit_modes(frf, **fit_opts)
     meta = dict(model.meta)
     meta["frf"] = {"estimator": frf.estimator, "n_averages": int(frf.n_averages),
@@ -76,7 +81,9 @@ def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, **fit
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        seg, _ = prepare_hits(capture)
+        seg, _ = prepare_hits(capture, **{k: frf_opts[k] for k in
+                                          ("threshold", "pretrigger_s", "frame_s", "holdoff_s")
+                                          if k in frf_opts})
     tau0 = window_tau(frf.processing)
     raw = np.array([m.pole for m in model.modes], complex)
     if tau0:
@@ -85,7 +92,11 @@ def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, **fit
     for h in used:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            frf_i = estimate_frf(seg, estimator=estimator, use_hits=[u for u in used if u != h])
+            opts = {k: v for k, v in frf_opts.items() if k not in ("keep_all",)}
+            if window_tau(frf.processing) and "exp_window" not in opts:
+                opts["exp_window"] = window_tau(frf.processing)  # the same window in every refit
+            frf_i = estimate_frf(seg, estimator=estimator, use_hits=[u for u in used if u != h],
+                                 **opts)
         lam = _refit_poles(frf_i, model.band, raw)
         tau = window_tau(frf_i.processing)
         if tau:

@@ -231,11 +231,8 @@ def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = Non
 
 def write_stabilisation_csv(data: dict, path) -> None:
     """Write the diagram of :meth:`StabilisationDiagram.to_dict` as CSV (one row per pole)."""
-    sel = [float(s) for s in data.get("selected_hz", [])]
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["order", "frequency_hz", "damping_ratio", "status"])
         for row in zip(data["order"], data["frequency_hz"], data["damping_ratio"], data["status"]):
             w.writerow(row)
-        if sel:
-            fh.write("# selected_hz: " + ", ".join(f"{s:.7g}" for s in sel) + "\n")
