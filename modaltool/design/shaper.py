@@ -1,0 +1,665 @@
+"""Input shapers: ZV, ZVD, ZVDD, MZV, EI, 2- and 3-hump EI, SI, UM-ZV (REFERENCES.md §4).
+
+A shaper is an impulse train ``(A_i, t_i)`` with ``ΣA = 1``; convolving a command with it cancels
+the residual vibration of the modes it was designed for. Times in s, frequencies in Hz.
+
+- ZV-Dⁿ: ``A_i = C(n+1, i) K^i/(1+K)^{n+1}``, ``t_i = i T_d/2``, ``K = exp(−ζπ/√(1−ζ²))``,
+  ``T_d = 1/(f√(1−ζ²))`` (Singer & Seering 1990).
+- MZV (Klipper): ``K' = exp(−0.75ζπ/√(1−ζ²))``, ``A ∝ [1, √2 K', K'²]``, ``t = [0, .375, .75] T_d``.
+- EI: Singhose's damped curve fit in ζ and the tolerable vibration V (REFERENCES.md §4).
+- 2-hump and 3-hump EI: the exact undamped solutions for the tolerable vibration V (Singhose
+  1997; the forms Klipper uses), made for damping by weighting impulse i by ``K^i`` on the
+  damped half-period grid ``T_d/2`` — exact at ζ = 0.
+- SI (specified insensitivity): minimum duration with ``V(f, ζ) ≤ V_tol`` over a band of
+  frequency and damping (SLSQP with constraint exchange on a grid).
+- UM-ZV: unity-magnitude ``[1, −1, 1]`` zero-vibration shaper (negative impulses).
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from ..capture import readonly
+from ..errors import FitError, InputError
+from ..modal import ModalModel
+from ._common import DesignMode, DesignWarning, check_positive, pick_modes
+
+__all__ = ["SHAPER_TYPES", "Shaper", "ShaperDesign", "shaper_impulses", "residual_vibration",
+           "insensitivity", "convolve", "si_shaper", "quantize", "design_shaper", "apply_shaper"]
+
+#: shaper type names (``um-zv`` only with ``allow_negative=True``)
+SHAPER_TYPES = ("zv", "zvd", "zvdd", "mzv", "ei", "2hei", "3hei", "si", "um-zv")
+_LABEL = {"zv": "ZV", "zvd": "ZVD", "zvdd": "ZVDD", "mzv": "MZV", "ei": "EI", "2hei": "2-hump EI",
+          "3hei": "3-hump EI", "si": "SI", "um-zv": "UM-ZV"}
+
+
+# --------------------------------------------------------------------------------------------
+# residual vibration
+# --------------------------------------------------------------------------------------------
+
+def residual_vibration(amplitudes, times_s, frequency_hz, damping_ratio=0.0) -> np.ndarray:
+    """Residual vibration ``V`` of an impulse train on a mode (REFERENCES.md §4).
+
+    ``V = e^{−ζω t_N} √(C² + S²)/ΣA``, ``C = Σ A_i e^{ζω t_i} cos(ω_d t_i)``,
+    ``S = Σ A_i e^{ζω t_i} sin(ω_d t_i)``: the vibration left after the command, relative to an
+    unshaped step.
+
+    Parameters
+    ----------
+    amplitudes, times_s : array_like, shape (n,)
+        Impulse amplitudes and times (s).
+    frequency_hz : float or array_like
+        Mode frequency (Hz), broadcast with ``damping_ratio``.
+    damping_ratio : float or array_like
+        Mode damping ratio ζ (0 ≤ ζ < 1).
+
+    Returns
+    -------
+    ndarray
+        V, the shape of ``frequency_hz`` broadcast with ``damping_ratio`` (0 = no vibration).
+    """
+    A = np.asarray(amplitudes, float).ravel()
+    t = np.asarray(times_s, float).ravel()
+    f, z = np.broadcast_arrays(np.asarray(frequency_hz, float), np.asarray(damping_ratio, float))
+    w = 2 * np.pi * f[..., None]
+    zz = z[..., None]
+    wd = w * np.sqrt(1 - zz ** 2)
+    e = np.exp(zz * w * (t - t[-1]))
+    C = np.sum(A * e * np.cos(wd * t), axis=-1)
+    S = np.sum(A * e * np.sin(wd * t), axis=-1)
+    return np.hypot(C, S) / np.sum(A)
+
+
+def insensitivity(amplitudes, times_s, frequency_hz, damping_ratio=0.0, vtol=0.05) -> float:
+    """Width of the contiguous band around ``frequency_hz`` where ``V ≤ vtol``, divided by it.
+
+    Returns 0 when ``V > vtol`` at ``frequency_hz`` itself.
+    """
+    from scipy.optimize import brentq
+
+    f0 = float(frequency_hz)
+    lim = vtol * (1 + 1e-9)
+
+    def g(r):
+        return float(residual_vibration(amplitudes, times_s, r * f0, damping_ratio)) - lim
+
+    if g(1.0) > 0:
+        return 0.0
+    edges = []
+    for sign in (-1.0, 1.0):
+        step, r = 1e-3, 1.0
+        while True:
+            r2 = r + sign * step
+            if r2 <= 1e-6:
+                edges.append(1e-6)
+                break
+            if r2 > 20:
+                edges.append(20.0)
+                break
+            if g(r2) > 0:
+                edges.append(brentq(g, min(r, r2), max(r, r2), xtol=1e-14, rtol=1e-14))
+                break
+            r = r2
+    return float(edges[1] - edges[0])
+
+
+# --------------------------------------------------------------------------------------------
+# closed-form shapers
+# --------------------------------------------------------------------------------------------
+
+def _k_td(f, z, scale=1.0):
+    df = math.sqrt(1 - z * z)
+    return math.exp(-scale * z * math.pi / df), 1.0 / (f * df)
+
+
+def _umzv(f, z):
+    from scipy.optimize import fsolve
+
+    w = 2 * math.pi * f
+    wd = w * math.sqrt(1 - z * z)
+    A = np.array([1.0, -1.0, 1.0])
+
+    def eq(x):
+        t = np.array([0.0, x[0], x[1]])
+        c = A * np.exp(z * w * t)
+        return [np.sum(c * np.cos(wd * t)), np.sum(c * np.sin(wd * t))]
+
+    sol, info, ok, _ = fsolve(eq, [1 / (6 * f), 1 / (3 * f)], full_output=True, xtol=1e-14)
+    if ok != 1 or not 0 < sol[0] < sol[1]:
+        raise FitError(f"no UM-ZV shaper for {f:g} Hz, ζ {z:g}", hint="use a positive shaper")
+    # damped UM-ZV: scale so ΣA = 1 with the ±1 pattern
+    return A / A.sum(), np.array([0.0, sol[0], sol[1]])
+
+
+def shaper_impulses(type: str, frequency_hz: float, damping_ratio: float = 0.0,
+                    vtol: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """Impulses of a closed-form shaper for one mode.
+
+    Parameters
+    ----------
+    type : {"zv", "zvd", "zvdd", "mzv", "ei", "2hei", "3hei", "um-zv"}
+    frequency_hz : float
+        Mode frequency, Hz (> 0).
+    damping_ratio : float
+        Mode damping ratio, 0 ≤ ζ < 1 (EI's fit is meant for ζ ≤ 0.3).
+    vtol : float
+        Tolerable vibration of the EI family (default 5 %).
+
+    Returns
+    -------
+    amplitudes : ndarray, sum 1
+    times_s : ndarray, s, starting at 0
+    """
+    f = check_positive("frequency_hz", frequency_hz)
+    z = float(damping_ratio)
+    if not (math.isfinite(z) and 0 <= z < 1):
+        raise InputError(f"`damping_ratio` must be in [0, 1), got {damping_ratio!r}")
+    V = float(vtol)
+    if not 0 < V < 1:
+        raise InputError(f"`vtol` must be in (0, 1), got {vtol!r}")
+    if type in ("zv", "zvd", "zvdd"):
+        n = {"zv": 0, "zvd": 1, "zvdd": 2}[type]
+        K, td = _k_td(f, z)
+        A = np.array([math.comb(n + 1, i) * K ** i for i in range(n + 2)])
+        t = np.arange(n + 2) * td / 2
+    elif type == "mzv":
+        K, td = _k_td(f, z, 0.75)
+        A = np.array([1.0, math.sqrt(2) * K, K * K])
+        t = np.array([0.0, 0.375, 0.75]) * td
+    elif type == "ei":
+        A1 = 0.24968 + 0.24961 * V + (0.80008 + 1.23328 * V) * z + (0.49599 + 3.17316 * V) * z * z
+        A3 = (0.25149 + 0.21474 * V + (-0.83249 + 1.41498 * V) * z
+              + (0.85181 - 4.90094 * V) * z * z)
+        _, td = _k_td(f, z)
+        t2 = (0.4999 + (0.46159 + 8.57843 * V) * V * z + (4.26169 - 108.644 * V) * V * z ** 2
+              + (1.75601 + 336.989 * V) * V * z ** 3) * td
+        A = np.array([A1, 1 - A1 - A3, A3])
+        t = np.array([0.0, t2, td])
+    elif type == "2hei":
+        K, td = _k_td(f, z)
+        V2 = V * V
+        X = (V2 * (math.sqrt(1 - V2) + 1)) ** (1 / 3)
+        a1 = (3 * X * X + 2 * X + 3 * V2) / (16 * X)
+        a2 = 0.5 - a1
+        A = np.array([a1, a2 * K, a2 * K ** 2, a1 * K ** 3])
+        t = np.arange(4) * td / 2
+    elif type == "3hei":
+        K, td = _k_td(f, z)
+        a1 = 0.0625 * (1 + 3 * V + 2 * math.sqrt(2 * (V + 1) * V))
+        a2 = 0.25 * (1 - V)
+        a3 = 0.5 * (1 + V) - 2 * a1
+        A = np.array([a1, a2 * K, a3 * K ** 2, a2 * K ** 3, a1 * K ** 4])
+        t = np.arange(5) * td / 2
+    elif type == "um-zv":
+        return _umzv(f, z)
+    else:
+        raise InputError(f"shaper type must be one of {', '.join(t for t in SHAPER_TYPES if t != 'si')}"
+                         f" (SI through si_shaper), got {type!r}")
+    return A / A.sum(), t
+
+
+def convolve(*trains) -> tuple[np.ndarray, np.ndarray]:
+    """Convolve impulse trains ``(A, t)``: products of amplitudes at sums of times, equal times
+    (within 1e-9 of the duration) merged. The result cancels every mode of every train."""
+    if not trains:
+        raise InputError("convolve needs at least one impulse train")
+    A, t = np.asarray(trains[0][0], float), np.asarray(trains[0][1], float)
+    for A2, t2 in trains[1:]:
+        A = np.outer(A, np.asarray(A2, float)).ravel()
+        t = np.add.outer(t, np.asarray(t2, float)).ravel()
+    order = np.argsort(t, kind="stable")
+    A, t = A[order], t[order]
+    tol = 1e-9 * max(t[-1], 1e-12)
+    outA, outT = [A[0]], [t[0]]
+    for a, ti in zip(A[1:], t[1:]):
+        if ti - outT[-1] <= tol:
+            outA[-1] += a
+        else:
+            outA.append(a)
+            outT.append(ti)
+    return np.array(outA), np.array(outT)
+
+
+# --------------------------------------------------------------------------------------------
+# SI (specified insensitivity)
+# --------------------------------------------------------------------------------------------
+
+def _si_start(n: int, fc: float, z: float, vtol: float):
+    typ = {3: "ei", 4: "2hei", 5: "3hei"}.get(n)
+    if typ is not None:
+        return shaper_impulses(typ, fc, min(z, 0.3), vtol)
+    A, t = shaper_impulses("3hei", fc, min(z, 0.3), vtol)
+    A2, t2 = shaper_impulses("zv" if n == 6 else "zvd", fc * 1.3, min(z, 0.3))
+    A, t = convolve((A, t), (A2, t2))
+    return A[:n] / A[:n].sum(), t[:n]
+
+
+def si_shaper(band_hz, damping_ratio=0.0, vtol: float = 0.05, max_impulses: int = 9
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Specified-insensitivity shaper: the shortest impulse train with ``V ≤ vtol`` over a band.
+
+    Parameters
+    ----------
+    band_hz : (float, float)
+        Frequencies ``fmin < fmax`` (Hz) to keep below ``vtol``.
+    damping_ratio : float or (float, float)
+        Damping ratio, or the range of it, to cover.
+    vtol : float
+        Tolerable residual vibration (default 5 %).
+    max_impulses : int
+        Largest number of impulses tried (from 3 up, the first feasible design is kept).
+
+    Returns
+    -------
+    amplitudes, times_s : ndarray
+        ``ΣA = 1``, ``A ≥ 0``.
+
+    Raises
+    ------
+    FitError
+        When no design with up to ``max_impulses`` meets ``vtol`` over the band.
+    """
+    from scipy.optimize import minimize
+
+    f_lo, f_hi = (float(band_hz[0]), float(band_hz[1]))
+    if not (0 < f_lo < f_hi and math.isfinite(f_hi)):
+        raise InputError(f"SI band must be 0 < fmin < fmax Hz, got {band_hz!r}")
+    zr = np.atleast_1d(np.asarray(damping_ratio, float))
+    z_lo, z_hi = float(zr.min()), float(zr.max())
+    if not (0 <= z_lo and z_hi < 1):
+        raise InputError(f"SI damping ratio must be in [0, 1), got {damping_ratio!r}")
+    fc = 0.5 * (f_lo + f_hi)
+    zs = np.unique([z_lo, 0.5 * (z_lo + z_hi), z_hi])
+    fine_r = np.linspace(f_lo, f_hi, 801) / fc
+    FR, ZZ = np.meshgrid(fine_r, zs)
+    lim = vtol * (1 + 1e-6)
+    best = None
+    for n in range(3, max_impulses + 1):
+        A0, t0 = _si_start(n, fc, 0.5 * (z_lo + z_hi), vtol)
+        x = np.concatenate([A0, t0[1:] * fc])
+        grid_r = np.linspace(f_lo, f_hi, 41) / fc
+        pts = [(r, z) for z in zs for r in grid_r]
+        for _ in range(6):
+            r_arr = np.array([p[0] for p in pts])
+            z_arr = np.array([p[1] for p in pts])
+
+            def vcon(x, r_arr=r_arr, z_arr=z_arr):
+                A, tau = x[:n], np.concatenate([[0.0], x[n:]])
+                return vtol ** 2 - residual_vibration(A, tau, r_arr, z_arr) ** 2
+
+            cons = [{"type": "eq", "fun": lambda x: np.sum(x[:n]) - 1.0},
+                    {"type": "ineq", "fun": lambda x: np.diff(np.concatenate([[0.0], x[n:]]))},
+                    {"type": "ineq", "fun": vcon}]
+            bounds = [(0.0, 1.0)] * n + [(0.0, 10.0 * n)] * (n - 1)
+            res = minimize(lambda x: x[-1], x, jac=lambda x: np.r_[np.zeros(len(x) - 1), 1.0],
+                           method="SLSQP", bounds=bounds, constraints=cons,
+                           options={"maxiter": 500, "ftol": 1e-13})
+            x = res.x
+            A, tau = x[:n], np.concatenate([[0.0], x[n:]])
+            Vf = residual_vibration(A, tau, FR, ZZ)
+            if Vf.max() <= lim and abs(A.sum() - 1) < 1e-9:
+                break
+            # exchange: add the worst points of the fine grid
+            for zi in range(len(zs)):
+                row = Vf[zi]
+                peaks = np.flatnonzero((row[1:-1] >= row[:-2]) & (row[1:-1] >= row[2:]) &
+                                       (row[1:-1] > vtol)) + 1
+                for j in list(peaks) + [int(np.argmax(row))]:
+                    pts.append((fine_r[j], zs[zi]))
+        A, tau = np.clip(x[:n], 0, None), np.concatenate([[0.0], x[n:]])
+        A = A / A.sum()
+        if residual_vibration(A, tau, FR, ZZ).max() <= lim:
+            best = (A, tau / fc)
+            break
+    if best is None:
+        raise FitError(f"no SI shaper with up to {max_impulses} impulses keeps V ≤ {vtol:g} over "
+                       f"{f_lo:g}-{f_hi:g} Hz", hint="narrow the band or raise --vtol")
+    A, t = best
+    keep = A > 1e-10
+    return A[keep] / A[keep].sum(), t[keep] - t[keep][0]
+
+
+# --------------------------------------------------------------------------------------------
+# servo-period rounding
+# --------------------------------------------------------------------------------------------
+
+def quantize(amplitudes, times_s, servo_period_s: float, modes) -> tuple[np.ndarray, np.ndarray]:
+    """Put the impulses on the controller's tick grid and re-solve their amplitudes.
+
+    Each impulse time is replaced by the ticks just before and after it; the amplitudes on those
+    ticks (``≥ 0`` for a positive shaper) are solved by least squares so that the complex
+    residual of the train matches the continuous shaper's at every design mode (weighted 1000:
+    a zero there stays ≈ 0) and over ±40 % around it, with ``ΣA = 1`` exactly.
+
+    Parameters
+    ----------
+    amplitudes, times_s : array_like
+        The continuous-time shaper.
+    servo_period_s : float
+        Controller tick, s.
+    modes : sequence of (frequency_hz, damping_ratio)
+        The design modes.
+
+    Returns
+    -------
+    amplitudes, times_s : ndarray
+        Times are integer multiples of ``servo_period_s``.
+    """
+    from scipy.optimize import nnls
+
+    Ts = check_positive("servo_period_s", servo_period_s)
+    A = np.asarray(amplitudes, float)
+    t = np.asarray(times_s, float)
+    ticks = np.unique(np.concatenate([np.floor(t / Ts + 1e-9), np.ceil(t / Ts - 1e-9)]))
+    tq = ticks * Ts
+    rows, target = [], []
+    t_ref = max(t[-1], tq[-1])
+
+    def train(f, z, tt):
+        w = 2 * math.pi * f
+        return np.exp(z * w * (tt - t_ref)) * np.exp(1j * w * math.sqrt(1 - z * z) * tt)
+
+    for f, z in modes:
+        for r, wgt in [(1.0, 1000.0)] + [(r, 1.0) for r in np.linspace(0.6, 1.4, 17)]:
+            a_row = train(r * f, z, tq) * wgt
+            goal = np.sum(A * train(r * f, z, t)) * wgt
+            rows += [a_row.real, a_row.imag]
+            target += [goal.real, goal.imag]
+    rows.append(np.full(tq.size, 1e5))
+    target.append(1e5)
+    M, b = np.array(rows), np.array(target)
+    if np.all(A >= 0):
+        x, _ = nnls(M, b, maxiter=50 * tq.size)
+    else:
+        x = np.linalg.lstsq(M, b, rcond=None)[0]
+    keep = np.abs(x) > 1e-12
+    x, tq = x[keep], tq[keep]
+    return x / x.sum(), tq
+
+
+# --------------------------------------------------------------------------------------------
+# the design
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Shaper:
+    """An impulse train: ``amplitudes`` (sum 1) at ``times_s`` (s, from 0)."""
+
+    amplitudes: np.ndarray
+    times_s: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "amplitudes", readonly(np.asarray(self.amplitudes, float)))
+        object.__setattr__(self, "times_s", readonly(np.asarray(self.times_s, float)))
+
+    @property
+    def duration_s(self) -> float:
+        """Added delay: the time of the last impulse, s."""
+        return float(self.times_s[-1])
+
+    def residual(self, frequency_hz, damping_ratio=0.0):
+        """Residual vibration V on a mode (see :func:`residual_vibration`)."""
+        return residual_vibration(self.amplitudes, self.times_s, frequency_hz, damping_ratio)
+
+
+@dataclass(frozen=True)
+class ShaperDesign:
+    """An input shaper and what it does.
+
+    Attributes
+    ----------
+    type : str
+        ``zv``, ``zvd``, ..., ``si``, ``um-zv``.
+    shaper : Shaper
+    modes : tuple of DesignMode
+        The modes designed for (for SI, the band's centre and its range in ``bands_hz``).
+    bands_hz : tuple
+        Per design mode, the (fmin, fmax) band an SI covers, else None.
+    insensitivity : tuple of float
+        Per design mode, the width of the band with V ≤ vtol divided by the frequency.
+    residuals : tuple of dict
+        ``{report, mode, frequency_hz, damping_ratio, residual}`` for every report's design mode
+        (or every design mode).
+    vtol : float
+    servo_period_s : float or None
+    residual_before_rounding : tuple of float or None
+    sensitivity : (ndarray, ndarray)
+        V(f) curve (Hz, V) at the design damping.
+    notes : tuple of str
+    """
+
+    type: str
+    shaper: Shaper
+    modes: tuple
+    bands_hz: tuple
+    insensitivity: tuple
+    residuals: tuple
+    vtol: float
+    servo_period_s: float | None = None
+    residual_before_rounding: tuple | None = None
+    sensitivity: tuple = field(default=(), repr=False)
+    notes: tuple = ()
+
+    @property
+    def duration_s(self) -> float:
+        return self.shaper.duration_s
+
+    def to_dict(self) -> dict:
+        """JSON/YAML-able dict: ``type, modes, impulses, duration_s, insensitivity,
+        residual_vibration`` and the rest."""
+        modes = []
+        for m, band in zip(self.modes, self.bands_hz):
+            d = m.to_dict()
+            if band is not None:
+                d["band_hz"] = [float(band[0]), float(band[1])]
+            modes.append(d)
+        d = {"type": self.type, "modes": modes,
+             "impulses": [{"time_s": float(t), "amplitude": float(a)}
+                          for t, a in zip(self.shaper.times_s, self.shaper.amplitudes)],
+             "duration_s": self.duration_s,
+             "insensitivity": [float(x) for x in self.insensitivity],
+             "residual_vibration": [dict(r) for r in self.residuals],
+             "vtol": self.vtol}
+        if self.servo_period_s is not None:
+            d["servo_period_s"] = self.servo_period_s
+            d["residual_before_rounding"] = [float(x) for x in self.residual_before_rounding]
+        if len(self.sensitivity) == 2:
+            d["sensitivity"] = {"damping_ratio": float(self.modes[0].damping_ratio),
+                                "frequency_hz": [float(x) for x in self.sensitivity[0]],
+                                "residual": [float(x) for x in self.sensitivity[1]]}
+        if self.notes:
+            d["notes"] = list(self.notes)
+        return d
+
+
+def _targets(target, damping_ratio, modes, names):
+    """[(list of DesignMode per report/label)], several-report flag."""
+    if isinstance(target, ModalModel):
+        return [pick_modes(target, modes, names[0] if names else None)], False
+    if isinstance(target, (int, float, np.floating, np.integer)) and not isinstance(target, bool):
+        z = 0.0 if damping_ratio is None else damping_ratio
+        return [[DesignMode(check_positive("frequency_hz", target), float(z))]], False
+    items = list(target)
+    if items and all(isinstance(x, ModalModel) for x in items):
+        nm = list(names) if names else [None] * len(items)
+        return [pick_modes(m, modes, nm[i]) for i, m in enumerate(items)], len(items) > 1
+    out = []
+    for x in items:
+        try:
+            f, z = x
+        except (TypeError, ValueError):
+            raise InputError(f"a shaper target must be a frequency, (frequency, damping) pairs or "
+                             f"modal models, got {x!r}") from None
+        out.append(DesignMode(check_positive("frequency_hz", f), float(z)))
+    if not out:
+        raise InputError("no mode to design a shaper for")
+    return [out], False
+
+
+def design_shaper(target, type: str | None = None, *, damping_ratio: float | None = None,
+                  modes: Sequence[int] | None = None, vtol: float = 0.05,
+                  band_hz: tuple | None = None, spread: float | None = None,
+                  servo_period_s: float | None = None, allow_negative: bool = False,
+                  names: Sequence[str] | None = None) -> ShaperDesign:
+    """Design an input shaper for the dominant mode(s) of one or several modal reports.
+
+    Parameters
+    ----------
+    target : float, sequence of (float, float), ModalModel or sequence of ModalModel
+        A frequency (Hz, with ``damping_ratio``), design modes as (Hz, ζ) pairs (one shaper each,
+        convolved), a model (its dominant mode, or ``modes``), or several models (payloads,
+        postures): one shaper robust over the span of their modes.
+    type : {"zv", "zvd", "zvdd", "mzv", "ei", "2hei", "3hei", "si", "um-zv"}, optional
+        Default ``"si"`` for several models, else ``"zvd"``.
+    damping_ratio : float
+        Damping for a plain frequency (default 0).
+    modes : sequence of int, optional
+        1-based mode numbers of the report(s) (default: the dominant mode).
+    vtol : float
+        Tolerable vibration for EI, multi-hump EI and SI, and for the insensitivity (0.05).
+    band_hz : (float, float), optional
+        SI band; default the span of the reports' frequencies, or ``spread`` around the mode.
+    spread : float, optional
+        SI half-width as a fraction (0.15 for ±15 %); default 0.10 for one report; widens the
+        span of several reports.
+    servo_period_s : float, optional
+        Put impulses on this tick grid and re-solve amplitudes (:func:`quantize`).
+    allow_negative : bool
+        Needed for ``"um-zv"`` (negative impulses; warns).
+    names : sequence of str, optional
+        Labels of the models (report file names) for the residual table.
+
+    Returns
+    -------
+    ShaperDesign
+    """
+    if type is not None and type not in SHAPER_TYPES:
+        raise InputError(f"shaper type must be one of {', '.join(SHAPER_TYPES)}, got {type!r}")
+    vtol = float(vtol)
+    if not 0 < vtol < 1:
+        raise InputError(f"`vtol` must be in (0, 1), got {vtol!r}")
+    groups, several = _targets(target, damping_ratio, modes, names)
+    typ = type or ("si" if several else "zvd")
+    if typ == "um-zv":
+        if not allow_negative:
+            raise InputError("UM-ZV has negative impulses", hint="pass --negative to allow them")
+        warnings.warn("UM-ZV uses negative impulses: it is short but needs actuator headroom, "
+                      "is sensitive to modelling error and can excite higher modes",
+                      DesignWarning, stacklevel=2)
+    if spread is not None and not 0 < float(spread) < 1:
+        raise InputError(f"`spread` must be a fraction in (0, 1) (0.15 for ±15 %), got {spread!r}")
+    n_modes = len(groups[0])
+    design_modes, bands, trains, notes = [], [], [], []
+    for j in range(n_modes):
+        col = [g[j] for g in groups]
+        fs = np.array([m.frequency_hz for m in col])
+        zs = np.array([m.damping_ratio for m in col])
+        if typ == "si":
+            if band_hz is not None and n_modes == 1:
+                band = (float(band_hz[0]), float(band_hz[1]))
+            else:
+                s = float(spread) if spread is not None else (0.0 if several and np.ptp(fs) > 0
+                                                               else 0.10)
+                band = (fs.min() * (1 - s), fs.max() * (1 + s))
+            zrange = (zs.min(), zs.max())
+            A, t = si_shaper(band, zrange, vtol)
+            fc = 0.5 * (band[0] + band[1])
+            dm = DesignMode(fc, float(np.mean(zs)), col[0].modal_mass_kg if not several else None,
+                            col[0].number, None if several else col[0].source)
+            bands.append(band)
+        else:
+            if several:
+                fc, zc = float(np.sqrt(fs.min() * fs.max())), float(np.mean(zs))
+                dm = DesignMode(fc, zc, None, col[0].number, None)
+                notes.append(f"{_LABEL[typ]} designed at {fc:.6g} Hz, the centre of the reports' "
+                             f"{fs.min():.6g}-{fs.max():.6g} Hz; SI covers the span")
+            else:
+                dm = col[0]
+            A, t = shaper_impulses(typ, dm.frequency_hz, dm.damping_ratio, vtol)
+            bands.append(None)
+        design_modes.append(dm)
+        trains.append((A, t))
+    A, t = convolve(*trains)
+    before = None
+    if servo_period_s is not None:
+        before = tuple(float(residual_vibration(A, t, m.frequency_hz, m.damping_ratio))
+                       for m in design_modes)
+        A, t = quantize(A, t, servo_period_s, [(m.frequency_hz, m.damping_ratio)
+                                               for m in design_modes])
+    shaper = Shaper(A, t)
+    ins = tuple(insensitivity(A, t, m.frequency_hz, m.damping_ratio, vtol) for m in design_modes)
+    rows = []
+    for g in groups:
+        for m in g:
+            rows.append({"report": m.source, "mode": m.number, "frequency_hz": m.frequency_hz,
+                         "damping_ratio": m.damping_ratio,
+                         "residual": float(residual_vibration(A, t, m.frequency_hz,
+                                                              m.damping_ratio))})
+    if servo_period_s is not None:
+        worst = max(r["residual"] for r in rows)
+        if worst > vtol:
+            warnings.warn(f"after rounding to the {servo_period_s:g} s servo period the residual "
+                          f"vibration is {100 * worst:.3g} %, above vtol {100 * vtol:g} %",
+                          DesignWarning, stacklevel=2)
+    fmax = max(max(m.frequency_hz for m in design_modes), *(b[1] for b in bands if b)) \
+        if any(bands) else max(m.frequency_hz for m in design_modes)
+    fgrid = np.linspace(0.0, 2.0 * fmax, 401)[1:]
+    curve = (fgrid, residual_vibration(A, t, fgrid, design_modes[0].damping_ratio))
+    return ShaperDesign(typ, shaper, tuple(design_modes), tuple(bands), ins, tuple(rows), vtol,
+                        None if servo_period_s is None else float(servo_period_s), before, curve,
+                        tuple(notes))
+
+
+# --------------------------------------------------------------------------------------------
+# shaping a trajectory
+# --------------------------------------------------------------------------------------------
+
+def apply_shaper(amplitudes, times_s, time, positions) -> tuple[np.ndarray, np.ndarray]:
+    """Convolve a sampled trajectory with a shaper, keeping the final position exactly.
+
+    ``y(t) = Σ A_i x(t − t_i)``, with ``x`` held at its first value before the start and at its
+    last after the end (linear interpolation between samples). The output runs ``duration`` longer,
+    on the same sample spacing, and ends exactly at the input's final position.
+
+    Parameters
+    ----------
+    amplitudes, times_s : array_like
+        The shaper.
+    time : array_like, shape (n,)
+        Uniform sample times, s.
+    positions : array_like, shape (n,) or (n, n_axes)
+
+    Returns
+    -------
+    time_out : ndarray, shape (n + m,)
+    shaped : ndarray, shape (n + m,) or (n + m, n_axes)
+    """
+    A = np.asarray(amplitudes, float)
+    ts = np.asarray(times_s, float)
+    t = np.asarray(time, float)
+    x = np.asarray(positions, float)
+    one = x.ndim == 1
+    x = x[:, None] if one else x
+    if t.ndim != 1 or t.size < 2 or x.shape[0] != t.size:
+        raise InputError("a trajectory needs a time column and at least two samples")
+    dt = np.diff(t)
+    if not np.all(dt > 0) or np.ptp(dt) > 1e-6 * dt.mean():
+        raise InputError("trajectory time must be uniform and increasing",
+                         hint="resample the trajectory on a fixed period first")
+    if not np.all(np.isfinite(x)):
+        raise InputError("trajectory holds NaN or inf")
+    h = dt.mean()
+    extra = int(math.ceil(ts[-1] / h - 1e-9))
+    tout = t[0] + h * np.arange(t.size + extra)
+    y = np.zeros((tout.size, x.shape[1]))
+    for a, ti in zip(A, ts):
+        for k in range(x.shape[1]):
+            y[:, k] += a * np.interp(tout - ti, t, x[:, k])
+    done = tout >= t[-1] + ts[-1] - 1e-9 * h
+    y[done] = x[-1]
+    y[-1] = x[-1]
+    return tout, (y[:, 0] if one else y)
