@@ -1,0 +1,220 @@
+"""Reading and writing captures and FRF sets: one registry, one module per format.
+
+Each format module provides the ObsPy-style trio ``sniff(path) -> bool``, ``read_*`` and
+``write_*``; the table :data:`FORMATS` dispatches to them. A file is read as the format its
+suffix names, unless its content clearly is another format (an HDF5 signature); a file with an
+unknown suffix is read as the format its content shows; otherwise it is an error listing the
+known formats. Writers choose the format by suffix only.
+
+>>> sorted(FORMATS)
+['csv', 'hdf5']
+
+h5py is imported only inside the functions that read or write HDF5.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Literal
+
+from ..capture import Capture
+from ..errors import InputError
+from . import csv as _csv
+from . import hdf5 as _hdf5
+from ._util import reading
+
+__all__ = ["FORMATS", "Format", "register_format", "read_capture", "write_capture",
+           "read_frf", "write_frf", "file_kind", "detect_format"]
+
+
+@dataclass(frozen=True)
+class Format:
+    """One file format: how to recognise it and its readers and writers.
+
+    Parameters
+    ----------
+    name : str
+        Short name (``"hdf5"``, ``"csv"``).
+    suffixes : tuple of str
+        File suffixes, lower case with the dot.
+    sniff : callable
+        ``sniff(path) -> bool``: does the content look like this format?
+    strong : bool
+        True when ``sniff`` checks a signature (then the content wins over the suffix).
+    read_capture, write_capture, read_frf, write_frf : callable or None
+        What the format can hold; ``None`` when it cannot.
+    file_kind : callable or None
+        ``file_kind(path) -> "capture" | "frf"``; ``None`` means captures only.
+    """
+
+    name: str
+    suffixes: tuple
+    sniff: Callable
+    strong: bool = False
+    read_capture: Callable | None = None
+    write_capture: Callable | None = None
+    read_frf: Callable | None = None
+    write_frf: Callable | None = None
+    file_kind: Callable | None = None
+
+
+#: format name -> Format, in sniffing order (signature formats first)
+FORMATS: dict[str, Format] = {}
+
+
+def register_format(fmt: Format) -> None:
+    """Add (or replace) a format in :data:`FORMATS`."""
+    FORMATS[fmt.name] = fmt
+
+
+register_format(Format("hdf5", _hdf5.SUFFIXES, _hdf5.sniff, True, _hdf5.read_capture,
+                       _hdf5.write_capture, _hdf5.read_frf, _hdf5.write_frf, _hdf5.file_kind))
+register_format(Format("csv", _csv.SUFFIXES, _csv.sniff, False, _csv.read_capture,
+                       _csv.write_capture))
+
+
+def _known(need: str | None = None) -> str:
+    fmts = [f for f in FORMATS.values() if need is None or getattr(f, need) is not None]
+    return "known formats: " + "; ".join(f"{f.name} ({', '.join(f.suffixes)})" for f in fmts)
+
+
+def _by_suffix(path: Path) -> Format | None:
+    suffix = path.suffix.lower()
+    return next((f for f in FORMATS.values() if suffix in f.suffixes), None)
+
+
+def detect_format(path) -> Format:
+    """The format of an existing file, by suffix and content.
+
+    Raises
+    ------
+    InputError
+        When the file does not exist, is a folder, is empty, or is of no known format.
+    """
+    p = Path(path)
+    with reading(p, "the file"):
+        if not p.exists():
+            raise InputError("file does not exist", file=p, hint="check the path")
+        if p.is_dir():
+            raise InputError("is a folder, not a file", file=p, hint="give a capture file")
+        if p.stat().st_size == 0:
+            raise InputError("file is empty", file=p, hint="record or export the capture again")
+        with open(p, "rb"):  # unreadable (permissions) -> OSError -> InputError
+            pass
+        by_suffix = _by_suffix(p)
+        for fmt in FORMATS.values():
+            if fmt.strong and fmt is not by_suffix and fmt.sniff(p):
+                return fmt  # the content clearly is this format, whatever the suffix says
+        if by_suffix is not None:
+            return by_suffix  # its reader explains what is wrong if the content is not right
+        for fmt in FORMATS.values():
+            if fmt.sniff(p):
+                return fmt
+    raise InputError(f"unknown file format (suffix {p.suffix or 'none'!r})", file=p,
+                     hint=_known())
+
+
+def _writer_format(path, need: str) -> Format:
+    p = Path(path)
+    fmt = _by_suffix(p)
+    if fmt is None:
+        raise InputError(f"unknown output format (suffix {p.suffix or 'none'!r})", file=p,
+                         hint=_known(need))
+    if getattr(fmt, need) is None:
+        raise InputError(f"{fmt.name} files cannot hold {'FRFs' if 'frf' in need else 'captures'}",
+                         file=p, hint=_known(need))
+    return fmt
+
+
+def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
+                 force_column=None) -> Capture:
+    """Read an impact-test capture (HDF5 of DESIGN.md §4.1 or CSV of §4.2).
+
+    Parameters
+    ----------
+    path : path-like
+        The capture file; its format comes from the suffix and the content.
+    force : str, optional
+        HDF5: path of the force dataset (default ``force``). CSV: the force column's header.
+    response : str or sequence of str, optional
+        HDF5: paths of one dataset per response channel (default: the multi-channel
+        ``response`` dataset). CSV: the response columns to read (default: all others).
+    fs : float, optional
+        Sample rate, Hz, for files that do not hold one (must agree with the file's otherwise).
+    fs_attr : str, optional
+        HDF5: name of the attribute holding the sample rate in Hz.
+    force_column : str, optional
+        CSV: header of the force column (default: the column named ``force``).
+
+    Returns
+    -------
+    Capture
+        Samples in SI; ``meta`` has ``source``, ``format``, ``force_point``,
+        ``force_direction`` and what else the file said.
+
+    Raises
+    ------
+    InputError
+        Whatever is wrong with the file, in one line that names it and says what to do.
+
+    See Also
+    --------
+    write_capture, file_kind
+    """
+    fmt = detect_format(path)
+    if fmt.read_capture is None:
+        raise InputError(f"{fmt.name} files hold no capture", file=path,
+                         hint=_known("read_capture"))
+    with reading(path, f"the {fmt.name} capture"):
+        return fmt.read_capture(path, force=force, response=response, fs=fs, fs_attr=fs_attr,
+                                force_column=force_column)
+
+
+def write_capture(capture: Capture, path) -> None:
+    """Write ``capture`` in the format of the path's suffix (``.h5``/``.hdf5`` or ``.csv``).
+
+    ``read_capture(path)`` gives back the same samples bit for bit, the same channels, units
+    and sample rate (see the format modules for what of ``meta`` each keeps).
+    """
+    fmt = _writer_format(path, "write_capture")
+    fmt.write_capture(capture, path)
+
+
+def read_frf(path):
+    """Read an FRF set (HDF5 of DESIGN.md §4.3).
+
+    Returns
+    -------
+    FRFSet
+
+    Raises
+    ------
+    InputError
+        When the file is no FRF file (e.g. a capture) or cannot be read.
+    """
+    fmt = detect_format(path)
+    if fmt.read_frf is None:
+        raise InputError(f"{fmt.name} files hold no FRFs", file=path, hint=_known("read_frf"))
+    with reading(path, f"the {fmt.name} FRF file"):
+        return fmt.read_frf(path)
+
+
+def write_frf(frfset, path) -> None:
+    """Write an FRF set in the format of the path's suffix (HDF5, DESIGN.md §4.3)."""
+    fmt = _writer_format(path, "write_frf")
+    fmt.write_frf(frfset, path)
+
+
+def file_kind(path) -> Literal["capture", "frf"]:
+    """What an existing file holds: ``"capture"`` or ``"frf"``.
+
+    Raises
+    ------
+    InputError
+        When the file does not exist, cannot be read or is of no known format.
+    """
+    fmt = detect_format(path)
+    if fmt.file_kind is None:
+        return "capture"
+    with reading(path, f"the {fmt.name} file"):
+        return fmt.file_kind(path)

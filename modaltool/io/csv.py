@@ -1,0 +1,537 @@
+"""CSV captures (DESIGN.md §4.2): one continuous record, or hits laid end to end.
+
+Layout::
+
+    # sample_rate: 1024
+    # force_point: tcp
+    # force_direction: +X
+    # hammer: PCB 086C03, 2.25 mV/N
+    # sensitivity tcp:+X: 100 mV/g
+    time [s],force [N],tcp:+X [g],tcp:+Y [g],tcp:+Z [g]
+    0,0.01,0.002,-0.001,0.0004
+    ...
+
+- Text in UTF-8 (with or without BOM), UTF-16 with BOM (Excel's "Unicode text") or, failing
+  those, Windows-1252.
+- Optional ``# key: value`` lines first (keys in any case, spaces read as ``_``; ``fs`` and
+  ``sampling_rate`` mean ``sample_rate``). Known keys: ``sample_rate`` (Hz), ``force_point``
+  (default ``ref``), ``force_direction`` (axis label or three numbers, default ``+X``),
+  ``force_name``, ``hits`` (see below); ``sensitivity <column>: 2.25 mV/N`` gives the
+  sensitivity of a column recorded in V or mV (``<column>`` is the response name or ``force``);
+  ``recorded_unit <column>: g`` records the unit a column was measured in when the file holds
+  SI values. Every other key (``hammer``, ``sensitivity`` notes, ...) goes to ``Capture.meta``
+  as text; comment lines without ``key:`` go to ``meta["notes"]``.
+- One header row. ``time [s]`` (named ``time`` or ``t``, or any column in ``s``, ``ms`` or
+  ``us``) is optional: when
+  present it must increase and be uniform — every time within ``1e-6·(|t| + dt)`` of the grid
+  ``t0 + i·dt`` and every step within 1 % of ``dt`` — else it is an error, never a resample.
+  Without it, the ``sample_rate`` comment or ``fs=`` is required. A sample rate measured from
+  the time column that lies within 1e-6 of a whole number of Hz is taken as that whole number
+  (time columns are usually printed with fewer digits than the rate is known to).
+- The column named ``force`` (any case; or ``force_column=``) is the excitation; every other
+  column is a response named ``point:direction`` with its unit in brackets (``tcp:+X [g]``);
+  no unit means SI (N for the force, m/s² for responses).
+- Delimiter sniffed among tab, ``;`` and ``,`` (the one that splits the header and the first
+  data row into the same number of cells); with ``;`` a decimal comma is accepted.
+- Segmented captures: :func:`write_capture` writes the hits one after another with a
+  ``# hits: N`` line; :func:`read_capture` cuts the rows back into ``N`` equal hits.
+"""
+from __future__ import annotations
+
+import csv as _csv
+import io
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ..capture import Capture, Channel, direction_label, parse_direction
+from ..errors import InputError
+from ..units import QUANTITIES, to_si
+from ._util import (READER_META_KEYS, agree_rate, check_fs_option, parse_rate, reading, show)
+
+__all__ = ["SUFFIXES", "sniff", "read_capture", "write_capture"]
+
+SUFFIXES = (".csv", ".tsv", ".txt")
+_DELIMITERS = ("\t", ";", ",")
+_TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6}
+_KEY = re.compile(r"[a-z_][a-z0-9_.-]*")
+_HEADER_CELL = re.compile(r"^(.*?)\s*\[([^\[\]]*)\]\s*$")
+_BOMS = {b"\xff\xfe": "utf-16", b"\xfe\xff": "utf-16"}  # Excel's "Unicode text" export
+_KEY_ALIASES = {"fs": "sample_rate", "sampling_rate": "sample_rate", "samplerate": "sample_rate",
+                "sample_rate_hz": "sample_rate", "sampling_frequency": "sample_rate"}
+_WRITER_KEYS = {"sample_rate", "force_point", "force_direction", "force_name", "hits",
+                "time_start_s", "notes", *_KEY_ALIASES}
+
+
+# --------------------------------------------------------------------------- text
+def _utf16(head: bytes) -> bool:
+    return head[:2] in _BOMS
+
+
+def _is_binary(head: bytes) -> bool:
+    if _utf16(head):
+        return False
+    if b"\x00" in head:
+        return True
+    if not head:
+        return False
+    control = sum(1 for b in head if b < 32 and b not in (9, 10, 12, 13))
+    return control > 0.01 * len(head)
+
+
+def sniff(path) -> bool:
+    """True when the file is text whose first non-comment line holds a delimiter."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(65536)
+    except OSError:
+        return False
+    if _is_binary(head):
+        return False
+    text = head.decode("utf-16", "replace") if _utf16(head) else head.decode("latin-1")
+    for line in text.splitlines():
+        s = line.strip()
+        if s and not s.startswith("#"):
+            return any(d in s for d in _DELIMITERS)
+    return False
+
+
+def _decode(raw: bytes, path) -> str:
+    if not raw.strip():
+        raise InputError("file is empty", file=path, hint="record or export the capture again")
+    if _is_binary(raw[:65536]):
+        raise InputError("binary file, not CSV text", file=path,
+                         hint="give a text CSV, or an HDF5 capture with a .h5 suffix")
+    try:
+        return raw.decode("utf-16" if _utf16(raw) else "utf-8-sig")
+    except UnicodeDecodeError:
+        if _utf16(raw):
+            raise InputError("broken UTF-16 text", file=path,
+                             hint="export the file again, preferably as UTF-8 CSV") from None
+        return raw.decode("cp1252", errors="replace")
+
+
+# --------------------------------------------------------------------------- comments, header
+def _comments(lines, path):
+    """Parse the leading comment lines: (known dict, per-channel dict, meta dict, notes)."""
+    known, per_channel, meta, notes = {}, {}, {}, []
+    for number, line in lines:
+        c = line.strip().lstrip("#").strip()
+        if not c:
+            continue
+        m = re.fullmatch(r"(sensitivity|recorded_unit)\s+(\S.*):\s*([^:]*)", c, re.IGNORECASE)
+        if m:
+            per_channel.setdefault(m.group(1).lower(), {})[m.group(2).strip()] = \
+                (m.group(3).strip(), number, c)
+            continue
+        if ":" not in c:
+            notes.append(c)
+            continue
+        key, _, value = c.partition(":")
+        key = re.sub(r"[\s-]+", "_", key.strip().lower())
+        key = _KEY_ALIASES.get(key, key)
+        value = value.strip()
+        if key in ("sample_rate", "force_point", "force_direction", "force_name", "hits"):
+            if key in known and known[key] != value:
+                raise InputError(f"line {number}: a second {key!r} line says {show(value)}, "
+                                 f"the first said {show(known[key])}", file=path,
+                                 hint="keep one of them")
+            known[key] = value
+        else:
+            meta[key] = value
+    return known, per_channel, meta, notes
+
+
+def _sniff_delimiter(header: str, first: str | None, path) -> str:
+    for d in _DELIMITERS:
+        n = len(next(_csv.reader([header], delimiter=d)))
+        if n >= 2 and (first is None or len(next(_csv.reader([first], delimiter=d))) == n):
+            return d
+    for d in _DELIMITERS:
+        if len(next(_csv.reader([header], delimiter=d))) >= 2:
+            return d
+    raise InputError("the header row has a single column", file=path,
+                     hint="separate the columns with ',', ';' or tab; the file needs a force "
+                          "and at least one response column")
+
+
+def _split_header(cells, path):
+    cols = []
+    for i, cell in enumerate(cells):
+        text = cell.strip().strip('"').strip()
+        m = _HEADER_CELL.match(text)
+        name, unit = (m.group(1).strip(), m.group(2).strip()) if m else (text, None)
+        if not name:
+            raise InputError(f"column {i + 1} has no name in the header", file=path,
+                             hint="name every column, e.g. 'tcp:+X [m/s^2]', or remove the empty "
+                                  "column")
+        cols.append((text, name, unit or None))
+    return cols
+
+
+def _matches(col, wanted: str) -> bool:
+    w = wanted.strip().lower()
+    return col[0].lower() == w or col[1].lower() == w
+
+
+# --------------------------------------------------------------------------- numbers
+def _data_lines(lines):
+    return [(n, s) for n, s in lines if s.strip()]
+
+
+def _diagnose(lines, cols, delim, path, exc):
+    """Find the first ragged row or non-numeric cell; raise an InputError naming it."""
+    n_cols = len(cols)
+    for number, line in _data_lines(lines):
+        cells = next(_csv.reader([line], delimiter=delim))
+        if len(cells) != n_cols:
+            raise InputError(f"line {number} has {len(cells)} cells but the header has {n_cols}",
+                             file=path, hint="fix the ragged row or cut the file before it")
+        for j, cell in enumerate(cells):
+            value = cell.strip()
+            if delim == ";":
+                value = value.replace(",", ".")
+            try:
+                float(value)
+            except ValueError:
+                where = f"line {number}, column {j + 1} ({cols[j][0]!r})"
+                if not value:
+                    raise InputError(f"empty cell at {where}", file=path,
+                                     hint="fill in the sample or cut the record") from None
+                raise InputError(f"text cell {show(cell.strip())} at {where}", file=path,
+                                 hint="every cell below the header must be a number") from None
+    raise InputError(f"cannot read the numbers: {exc}", file=path,
+                     hint="every cell below the header must be a plain number")
+
+
+def _parse_numbers(lines, cols, delim, path) -> np.ndarray:
+    body = "\n".join(s for _, s in lines)
+    if not body.strip():
+        raise InputError("no data rows below the header", file=path,
+                         hint="export the record with its samples")
+    if delim == ";":
+        body = body.replace(",", ".")
+    try:
+        data = np.loadtxt(io.StringIO(body), delimiter=delim, comments=None, quotechar='"',
+                          ndmin=2, dtype=np.float64)
+    except ValueError as exc:
+        _diagnose(lines, cols, delim, path, exc)
+    if data.shape[1] != len(cols):
+        _diagnose(lines, cols, delim, path, "column count differs from the header")
+    bad = ~np.isfinite(data)
+    if bad.any():
+        row, j = (int(v) for v in np.argwhere(bad)[0])
+        number = _data_lines(lines)[row][0]
+        kind = "NaN" if np.isnan(data[row, j]) else "inf"
+        raise InputError(f"{kind} at line {number}, column {j + 1} ({cols[j][0]!r})", file=path,
+                         hint="repair or remove the bad samples")
+    return data
+
+
+def _time_rate(t, scale, lines, path):
+    """Sample rate (Hz) from a time column; it must increase and be uniform."""
+    t = t * scale
+    if t.size < 2:
+        raise InputError(f"too few samples ({t.size})", file=path,
+                         hint="a hit needs at least 16 samples")
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        i = int(np.argmax(steps <= 0)) + 1
+        number = _data_lines(lines)[i][0]
+        word = "goes backwards" if steps[i - 1] < 0 else "repeats a time"
+        raise InputError(f"time column {word} at line {number} (t = {t[i]:.9g} s after "
+                         f"{t[i - 1]:.9g} s)", file=path,
+                         hint="sort the rows or export the record again; times must increase")
+    dt = (t[-1] - t[0]) / (t.size - 1)
+    grid = t[0] + dt * np.arange(t.size)
+    off = np.abs(t - grid) > 1e-6 * (np.abs(t) + dt)
+    off[1:] |= np.abs(steps - dt) > 0.01 * dt
+    if off.any():
+        i = int(np.argmax(off))
+        number = _data_lines(lines)[i][0]
+        raise InputError(f"time column is not uniform (near line {number}, t = {t[i]:.9g} s is "
+                         f"off the grid of dt = {dt:.9g} s)", file=path,
+                         hint="modaltool does not resample; export the record at one fixed "
+                              "sample rate")
+    fs = 1.0 / dt
+    whole = round(fs)
+    if whole > 0 and abs(fs - whole) <= 1e-6 * fs:
+        fs = float(whole)
+    return fs, float(t[0])
+
+
+# --------------------------------------------------------------------------- reading
+def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
+                 force_column=None) -> Capture:
+    """Read an impact-test capture from a CSV file (DESIGN.md §4.2; layout in the module doc).
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file.
+    force, force_column : str, optional
+        Header of the excitation column (default: the column named ``force``, any case);
+        either name works, with or without the bracketed unit.
+    response : str or sequence of str, optional
+        Headers of the response columns to read (default: every other column).
+    fs : float, optional
+        Sample rate, Hz, when the file has neither a time column nor a ``sample_rate``
+        comment; when it has, they must agree to 1e-6.
+    fs_attr : None
+        HDF5 only; giving it is an error.
+
+    Returns
+    -------
+    Capture
+        SI samples; one hit, or ``N`` hits (``segmented``) with a ``# hits: N`` line;
+        ``meta`` holds ``source``, ``format``, ``force_point``, ``force_direction`` and every
+        other comment.
+
+    Raises
+    ------
+    InputError
+        For an empty or binary file, a missing force or response column, NaN or inf, a text
+        cell, a ragged row, a bad time column, an unknown unit, duplicate channel names, too
+        few samples, or no sample rate.
+    """
+    with reading(path, "the CSV capture"):
+        return _read(Path(path), force, response, fs, fs_attr, force_column)
+
+
+def _read(path, force, response, fs, fs_attr, force_column):
+    if fs_attr is not None:
+        raise InputError("fs_attr applies to HDF5 files only", file=path,
+                         hint="give fs= or a '# sample_rate: <Hz>' line")
+    if force is not None and force_column is not None and force != force_column:
+        raise InputError("force and force_column name different columns", file=path,
+                         hint="give only one of them")
+    force_column = force_column if force_column is not None else force
+    fs = check_fs_option(fs)
+    if not path.exists():
+        raise InputError("file does not exist", file=path, hint="check the path")
+    text = _decode(path.read_bytes(), path)
+    lines = list(enumerate(text.splitlines(), start=1))
+    h = 0
+    while h < len(lines) and (not lines[h][1].strip() or lines[h][1].lstrip().startswith("#")):
+        h += 1
+    if h == len(lines):
+        raise InputError("no header row (only comments)", file=path,
+                         hint="add a header row such as 'time [s],force [N],tcp:+X [m/s^2]'")
+    known, per_channel, meta, notes = _comments(lines[:h], path)
+    header, data_lines = lines[h][1], lines[h + 1:]
+    first = next((s for _, s in data_lines if s.strip()), None)
+    delim = _sniff_delimiter(header, first, path)
+    cols = _split_header(next(_csv.reader([header], delimiter=delim)), path)
+
+    # which column is what
+    tcols = [j for j, c in enumerate(cols) if c[1].lower() in ("time", "t")
+             or (c[2] or "").replace("µ", "u").lower() in _TIME_UNITS]
+    if force_column is not None:
+        fcols = [j for j, c in enumerate(cols) if _matches(c, str(force_column))]
+        if not fcols:
+            raise InputError(f"no column {str(force_column)!r} for the force", file=path,
+                             hint="columns are " + ", ".join(repr(c[0]) for c in cols))
+    else:
+        fcols = [j for j, c in enumerate(cols) if c[1].lower() == "force"]
+        if not fcols:
+            raise InputError("no force column", file=path,
+                             hint="name the hammer column 'force [N]' or give --force-column; "
+                                  "columns are " + ", ".join(repr(c[0]) for c in cols))
+    for label, found in (("time", tcols), ("force", fcols)):
+        if len(found) > 1:
+            raise InputError(f"{len(found)} {label} columns (columns "
+                             f"{', '.join(str(j + 1) for j in found)})", file=path,
+                             hint=f"keep one {label} column")
+    tcols = [j for j in tcols if j not in fcols]
+    rest = [j for j in range(len(cols)) if j not in tcols + fcols]
+    if response is not None:
+        wanted = [response] if isinstance(response, str) else list(response)
+        rcols = []
+        for w in wanted:
+            hit = [j for j in rest if _matches(cols[j], str(w))]
+            if not hit:
+                raise InputError(f"no response column {str(w)!r}", file=path,
+                                 hint="columns are " + ", ".join(repr(c[0]) for c in cols))
+            rcols.append(hit[0])
+    else:
+        rcols = rest
+    if not rcols:
+        raise InputError("no response column", file=path,
+                         hint="add response columns named point:direction with a unit, "
+                              "e.g. 'tcp:+X [m/s^2]'")
+    names = [cols[j][1] for j in rcols]
+    for i, name in enumerate(names):
+        if names.count(name) > 1:
+            where = [str(rcols[k] + 1) for k, n in enumerate(names) if n == name]
+            raise InputError(f"duplicate channel name {name!r} (columns {', '.join(where)})",
+                             file=path, hint="give each response column its own name")
+
+    data = _parse_numbers(data_lines, cols, delim, path)
+    n_rows = data.shape[0]
+
+    # sample rate
+    rate_comment = (parse_rate(known["sample_rate"], "the sample_rate line")
+                    if "sample_rate" in known else None)
+    t0 = 0.0
+    if tcols:
+        tunit = cols[tcols[0]][2] or "s"
+        scale = _TIME_UNITS.get(tunit.replace("µ", "u").lower())
+        if scale is None:
+            raise InputError(f"unknown time unit {tunit!r} in column {tcols[0] + 1}", file=path,
+                             hint="give time in s, ms or us")
+        rate_time, t0 = _time_rate(data[:, tcols[0]], scale, data_lines, path)
+        rate = agree_rate(rate_comment, rate_time, "the time column", "the sample_rate line's ")
+        rate = rate_comment if rate_comment is not None else rate
+        rate = agree_rate(fs, rate, "the file")
+    else:
+        rate = agree_rate(fs, rate_comment, "the sample_rate line")
+        if rate is None:
+            raise InputError("no time column and no sample rate", file=path,
+                             hint="add a 'time [s]' column or a '# sample_rate: <Hz>' line, or "
+                                  "give --fs")
+
+    # hits
+    n_hits = 1
+    if "hits" in known:
+        try:
+            n_hits = int(known["hits"])
+        except ValueError:
+            n_hits = 0
+        if n_hits < 1:
+            raise InputError(f"hits line {show(known['hits'])} is not a positive whole number",
+                             file=path, hint="write e.g. '# hits: 5' or remove the line")
+        if n_rows % n_hits:
+            raise InputError(f"{n_rows} rows do not split into {n_hits} equal hits", file=path,
+                             hint="fix the '# hits:' line or the rows")
+
+    sens = {k: v for k, v in per_channel.get("sensitivity", {}).items()}
+    recorded = {k: v for k, v in per_channel.get("recorded_unit", {}).items()}
+    used = set()
+
+    def lookup(table, j):
+        for key in (cols[j][0], cols[j][1]):
+            if key in table:
+                used.add((id(table), key))
+                return table[key][0]
+        return None
+
+    # force
+    fj = fcols[0]
+    fs_text = lookup(sens, fj)
+    fx, q = _convert(data[:, fj], cols[fj], "force", fs_text)
+    if q != "force":
+        raise InputError(f"force column {cols[fj][0]!r} is in {cols[fj][2]!r}, not a force unit",
+                         file=path, hint="give the hammer force in N, kN or lbf")
+    direction = known.get("force_direction", "+X")
+    fchan = Channel(known.get("force_name", ""), known.get("force_point", "ref"),
+                    parse_direction(direction), "force",
+                    lookup(recorded, fj) or cols[fj][2] or "N", fs_text)
+
+    # responses
+    rx, chans = [], []
+    for j in rcols:
+        s = lookup(sens, j)
+        x, q = _convert(data[:, j], cols[j], "acceleration", s)
+        try:
+            chans.append(Channel.from_name(cols[j][1], q, lookup(recorded, j) or cols[j][2]
+                                           or QUANTITIES[q], s))
+        except InputError as exc:
+            raise InputError(f"column {j + 1} ({cols[j][0]!r}): {exc.what}", file=path,
+                             hint="name response columns point:direction, e.g. 'tcp:+X [g]', "
+                                  "or remove the column") from None
+        rx.append(x)
+
+    # per-channel comments naming no column are kept as plain notes
+    for kind, table in (("sensitivity", sens), ("recorded_unit", recorded)):
+        for key, (value, _, _) in table.items():
+            if (id(table), key) not in used:
+                meta[f"{kind} {key}"] = value
+    n = n_rows // n_hits
+    force_arr = fx.reshape(n_hits, n)
+    resp = np.ascontiguousarray(np.stack(rx, axis=0).reshape(len(rx), n_hits, n)
+                                .transpose(1, 0, 2))
+    if notes:
+        meta["notes"] = notes
+    if t0 != 0.0:
+        meta["time_start_s"] = t0
+    meta.update(source=str(path), format="csv", force_point=fchan.point,
+                force_direction=list(fchan.direction))
+    return Capture(rate, force_arr, resp, fchan, tuple(chans), meta, n_hits > 1)
+
+
+def _convert(x, col, default, sensitivity):
+    try:
+        return to_si(x, col[2], default=default, sensitivity=sensitivity)
+    except InputError as exc:
+        raise InputError(f"column {col[0]!r}: {exc.what}", hint=exc.hint) from None
+
+
+# --------------------------------------------------------------------------- writing
+def _direction_text(direction) -> str:
+    label = direction_label(direction)
+    if not label.startswith("["):
+        return label
+    return ", ".join(repr(float(c)) for c in direction)
+
+
+def write_capture(capture: Capture, path) -> None:
+    """Write ``capture`` as CSV (DESIGN.md §4.2) so that :func:`read_capture` gives it back.
+
+    The file holds comment lines (``sample_rate`` at full precision, ``force_point``,
+    ``force_direction``, ``hits`` when segmented, per-channel ``sensitivity`` and
+    ``recorded_unit``, and every text-valued entry of ``meta``), a header with SI units, a
+    time column and the samples in SI printed with ``repr`` (shortest exact decimal), so the
+    arrays read back bit for bit. Hits of a segmented capture follow each other, with
+    ``# hits: N`` to cut them again. Non-text ``meta`` entries are not kept (use HDF5).
+    """
+    if not isinstance(capture, Capture):
+        raise InputError(f"write_capture needs a Capture, got {type(capture).__name__}")
+    fc = capture.force_channel
+    chans = capture.response_channels
+    names = [c.name for c in chans]
+    delim = next((d for d in (",", ";", "\t") if not any(d in n for n in names)), None)
+    bad = [n for n in names if "[" in n or "]" in n or '"' in n or "\n" in n]
+    if delim is None or bad:
+        raise InputError(f"channel name {(bad or names)[0]!r} cannot be a CSV column name",
+                         file=path, hint="write the capture as HDF5, or rename the channel")
+    out = [f"# sample_rate: {float(capture.fs)!r}", f"# force_point: {fc.point}",
+           f"# force_direction: {_direction_text(fc.direction)}"]
+    auto = f"{fc.point}:{direction_label(fc.direction)}"
+    if fc.name != auto:
+        out.append(f"# force_name: {fc.name}")
+    seg = capture.segmented or capture.n_hits > 1
+    if seg:
+        out.append(f"# hits: {capture.n_hits}")
+    for col, c in (("force", fc), *zip(names, chans)):
+        if c.sensitivity:
+            out.append(f"# sensitivity {col}: {c.sensitivity}")
+        if c.unit != QUANTITIES[c.quantity]:
+            out.append(f"# recorded_unit {col}: {c.unit}")
+    for key, value in capture.meta.items():
+        if (key in READER_META_KEYS or key in _WRITER_KEYS or not isinstance(value, str)
+                or not _KEY.fullmatch(key)):
+            continue
+        if value and value == value.strip() and "\n" not in value and "\r" not in value:
+            out.append(f"# {key}: {value}")
+    notes = capture.meta.get("notes")
+    if isinstance(notes, (list, tuple)):
+        out.extend(f"# {n}" for n in notes
+                   if isinstance(n, str) and n.strip() == n and n and ":" not in n
+                   and "\n" not in n and "\r" not in n)
+    out.append(delim.join(["time [s]", "force [N]"]
+                          + [f"{c.name} [{QUANTITIES[c.quantity]}]" for c in chans]))
+    total = capture.n_hits * capture.n_samples
+    t0 = capture.meta.get("time_start_s", 0.0)
+    t0 = float(t0) if isinstance(t0, (int, float)) and math.isfinite(t0) else 0.0
+    t = np.arange(total) / capture.fs + t0
+    table = np.column_stack([t, capture.force.reshape(-1)]
+                            + [capture.response[:, i, :].reshape(-1) for i in range(len(chans))])
+    rows = "\n".join(delim.join(map(repr, row)) for row in table.tolist())
+    text = "\n".join(out) + "\n" + rows + "\n"
+    try:
+        Path(path).write_text(text, encoding="utf-8", newline="\n")
+    except OSError as exc:
+        raise InputError(f"cannot write the CSV file: {exc.strerror or exc}", file=path,
+                         hint="check the folder exists and is writable") from None
