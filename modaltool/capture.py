@@ -58,6 +58,8 @@ def parse_direction(direction) -> tuple[float, float, float]:
     if v.size != 3 or n == 0.0:
         raise InputError(f"direction {direction!r} is not a non-zero 3-vector",
                          hint="use +X, -Y, Z or three numbers such as '1, 0, 0'")
+    if abs(n - 1.0) <= 4e-16:  # already unit length: keep it, so normalising is idempotent
+        return tuple(float(c) + 0.0 for c in v)
     return tuple(float(c) / n + 0.0 for c in v)
 
 
@@ -206,6 +208,19 @@ class Capture:
         object.__setattr__(self, "response", readonly(response))
         object.__setattr__(self, "response_channels", chans)
         object.__setattr__(self, "meta", dict(self.meta))
+
+    def _derived(self, **changes) -> "Capture":
+        """A copy with some fields replaced by arrays derived from this (already validated)
+        capture, e.g. its segmented hits: no second validation pass, no second copy. The new
+        arrays are made read-only here."""
+        new = object.__new__(Capture)
+        for name in ("fs", "force", "response", "force_channel", "response_channels", "meta",
+                     "segmented"):
+            value = changes.get(name, getattr(self, name))
+            if isinstance(value, np.ndarray) and value.flags.writeable:
+                value.setflags(write=False)
+            object.__setattr__(new, name, value)
+        return new
 
     @property
     def n_hits(self) -> int:

@@ -263,6 +263,8 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
     LowCoherenceWarning
         For a channel whose median coherence over the excited band is below 0.9.
     """
+    import scipy.fft as sfft
+
     from . import __version__
     from .capture import Capture
     from .hits import check_hits, pulse_of, segment, select_hits
@@ -299,36 +301,45 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
     fs, n = seg.fs, seg.n_samples
     pulses = {h: pulse_of(seg.force[h]) for h in kept}
     trig = min(p[1] for p in pulses.values())
+    # a slice (a view, no copy) when the kept hits are consecutive, as they usually are
+    sel = slice(kept[0], kept[-1] + 1) if kept == list(range(kept[0], kept[-1] + 1)) else kept
     # noise floor of each response channel from the pretrigger, when there is one
     # (the quietest hit's: a truncated record rings on into the next hit's pretrigger)
     noise = None
     if trig >= 16:
-        noise = np.sqrt(np.mean(seg.response[kept][:, :, : trig - 2] ** 2, axis=2)).min(axis=0)
+        pre = seg.response[sel, :, : trig - 2]
+        noise = np.sqrt(np.einsum("hcn,hcn->hc", pre, pre) / pre.shape[2]).min(axis=0)
     if exp_window == "off":
         tau = None
     elif tau_given is not None:
         tau = tau_given
     else:
-        tau = choose_tau(seg.response[kept], fs, trig, noise)
+        tau = choose_tau(seg.response[sel], fs, trig, noise)
     w_exp = exponential_window(n, fs, trig, tau) if tau is not None else None
     n_f = n // 2 + 1
+    n_ch = seg.response.shape[1]
     Gff = np.zeros(n_f)
-    Gxx = np.zeros((seg.response.shape[1], n_f))
-    Gfx = np.zeros((seg.response.shape[1], n_f), complex)
-    for h in kept:
-        f = np.array(seg.force[h])
+    Gxx = np.zeros((n_ch, n_f))
+    Gfx = np.zeros((n_ch, n_f), complex)
+    # hits in blocks: every transform is one multi-threaded FFT call, memory stays bounded
+    block = max(1, int(2 ** 22 // max(1, n * (n_ch + 1))))
+    for b0 in range(0, len(kept), block):
+        hits = kept[b0:b0 + block]
+        rows = slice(hits[0], hits[-1] + 1) if isinstance(sel, slice) else hits
+        f = np.array(seg.force[rows])
         if force_window:
-            _, i0, i1, _ = pulses[h]
-            f = f * make_force_window(n, fs, i0, i1)
-        x = np.array(seg.response[h])
+            for r, h in enumerate(hits):
+                _, i0, i1, _ = pulses[h]
+                f[r] *= make_force_window(n, fs, i0, i1)
+        x = seg.response[rows]
         if w_exp is not None:
-            f = f * w_exp
+            f *= w_exp
             x = x * w_exp
-        F = np.fft.rfft(f)
-        X = np.fft.rfft(x, axis=-1)
-        Gff += (F.conj() * F).real
-        Gxx += (X.conj() * X).real
-        Gfx += F.conj()[None, :] * X
+        F = sfft.rfft(f, axis=-1, workers=-1)
+        X = sfft.rfft(x, axis=-1, workers=-1)
+        Gff += np.einsum("hf,hf->f", F.real, F.real) + np.einsum("hf,hf->f", F.imag, F.imag)
+        Gxx += np.einsum("hcf,hcf->cf", X.real, X.real) + np.einsum("hcf,hcf->cf", X.imag, X.imag)
+        Gfx += np.einsum("hf,hcf->cf", F.conj(), X)
     k = len(kept)
     Gff, Gxx, Gfx = Gff[1:] / k, Gxx[:, 1:] / k, Gfx[:, 1:] / k
     freq = np.fft.rfftfreq(n, 1 / fs)[1:]

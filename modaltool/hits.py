@@ -73,11 +73,13 @@ def _polarity(force: np.ndarray) -> float:
     return 1.0 if force.max() >= -force.min() else -1.0
 
 
-def _noise_rms(x: np.ndarray) -> float:
-    """Robust noise level of a record: MAD of the first differences / √2 (pulses barely move it)."""
+def _noise_rms(x: np.ndarray, pairs: int = 16384) -> float:
+    """Robust noise level of a record: MAD of first differences / √2 (pulses barely move it),
+    from at most ``pairs`` adjacent-sample pairs spread over the record."""
     if x.size < 4:
         return 0.0
-    d = np.diff(x)
+    step = max(1, (x.size - 1) // pairs)
+    d = x[1::step] - x[:-1:step]
     return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(2))
 
 
@@ -209,15 +211,15 @@ def segment(capture: Capture, *, threshold: float | None = None, pretrigger_s: f
     if not rows:
         raise InputError("no complete hit frame in the record",
                          hint="record longer after the impact, or give a shorter --frame")
-    idx = np.asarray(rows)[:, None] + np.arange(frame)[None, :]
-    f_hits = force[idx]
-    r_hits = np.moveaxis(capture.response[0][:, idx], 0, 1)  # (n_hits, n_ch, frame)
+    # slices, stacked: contiguous (n_hits, frame) and (n_hits, n_ch, frame), one copy
+    f_hits = np.stack([force[s:s + frame] for s in rows])
+    r_hits = np.stack([capture.response[0][:, s:s + frame] for s in rows])
     meta = dict(capture.meta)
     meta["hit_starts_s"] = starts
     meta["pretrigger_s"] = pre / fs
     if dropped:
         meta["hits_dropped"] = dropped
-    return replace(capture, force=f_hits, response=r_hits, meta=meta, segmented=True)
+    return capture._derived(force=f_hits, response=r_hits, meta=meta, segmented=True)
 
 
 def _flat_top(x: np.ndarray, limit: float) -> bool:
@@ -250,7 +252,10 @@ def check_hits(capture: Capture, *, force_outlier_factor: float = FORCE_OUTLIER_
     starts = capture.meta.get("hit_starts_s") or [i * capture.duration for i in range(capture.n_hits)]
     # channel limits over the whole capture: a flat top at the extreme is clipping
     f_limit = float(np.max(np.abs(F)))
-    r_limit = np.max(np.abs(capture.response), axis=(0, 2))
+    # extremes per hit and channel in one pass; only a hit that reaches the channel's limit can
+    # have a flat top there
+    r_hit = np.maximum(capture.response.max(axis=2), -capture.response.min(axis=2))
+    r_limit = r_hit.max(axis=0)
     peaks, info = [], []
     for h in range(capture.n_hits):
         ip, i0, i1, peak = pulse_of(F[h])
@@ -275,7 +280,8 @@ def check_hits(capture: Capture, *, force_outlier_factor: float = FORCE_OUTLIER_
         if _flat_top(F[h], f_limit):
             flags.append("overload on the force channel (flat top at its limit)")
         for c, ch in enumerate(capture.response_channels):
-            if _flat_top(capture.response[h, c], float(r_limit[c])):
+            if r_hit[h, c] >= r_limit[c] * (1 - 1e-9) and \
+                    _flat_top(capture.response[h, c], float(r_limit[c])):
                 flags.append(f"overload on {ch.name} (flat top at its limit)")
         if capture.n_hits >= 3:
             others = np.delete(med_all, h)

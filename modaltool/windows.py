@@ -127,19 +127,15 @@ def choose_tau(responses: np.ndarray, fs: float, start: int, noise_rms=None) -> 
         Noise level of each channel (e.g. from the pretrigger), same unit as the responses.
     """
     r = np.asarray(responses, float)
-    worst = 0.0
-    for h in range(r.shape[0]):
-        for c in range(r.shape[1]):
-            ratio = tail_ratio(r[h, c], start)
-            if ratio <= DECAY_LEVEL:
-                continue
-            peak = float(np.max(np.abs(r[h, c, start:])))
-            m = max(8, r.shape[2] // 20)
-            tail_rms = float(np.sqrt(np.mean(r[h, c, -m:] ** 2)))
-            if noise_rms is not None and tail_rms <= 3 * float(noise_rms[c]):
-                continue
-            if peak > 0:
-                worst = max(worst, ratio)
+    m = max(8, r.shape[2] // 20)
+    peak = np.maximum(r[:, :, start:].max(axis=2), -r[:, :, start:].min(axis=2))
+    tail_rms = np.sqrt(np.mean(r[:, :, -m:] ** 2, axis=2))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(peak > 0, math.sqrt(2) * tail_rms / peak, 0.0)
+    ringing = ratio > DECAY_LEVEL
+    if noise_rms is not None:
+        ringing &= tail_rms > 3 * np.asarray(noise_rms, float)[None, :]
+    worst = float(ratio[ringing].max()) if ringing.any() else 0.0
     if worst == 0.0:
         return None
     end_value = min(max(TARGET_END_LEVEL / worst, 0.01), 0.5)

@@ -1,0 +1,103 @@
+"""Benchmark: read + segment + FRF for 10 hits x 3 channels x 2^16 samples.
+
+Prints one table: modaltool (read the HDF5 capture, segment by trigger, hit QA, force window,
+H1 + coherence), the same without the read, pyFRF on the same segmented arrays (H1 + coherence,
+force window), and the floor: one numpy rfft pass over the same data. Best of 5 runs.
+
+    python benchmarks/bench_frf.py
+
+pyFRF is optional (``pip install '.[bench]'``); without it its row says so.
+"""
+from __future__ import annotations
+
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import modaltool as mt
+from modaltool.capture import Channel
+from modaltool.hits import segment
+from modaltool.modal import ModalModel, Mode
+
+N_HITS, N_CH, N = 10, 3, 2 ** 16
+FS = 8192.0
+
+
+def best(fn, repeat=5):
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def machine() -> str:
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
+
+
+def main() -> None:
+    outs = tuple(Channel.from_name(n, "acceleration") for n in ("tcp:+X", "tcp:+Y", "tcp:+Z"))
+    model = ModalModel([Mode(15.0, 0.05, shape=[0.3, 0.1, 0.05]),
+                        Mode(41.0, 0.02, shape=[0.22, -0.06, 0.2]),
+                        Mode(180.0, 0.01, shape=[0.1, 0.12, -0.25])],
+                       outs, (Channel("", "tcp", "+X", "force"),))
+    cap = mt.simulate(model, n_hits=N_HITS, fs=FS, frame_s=N / FS, noise_response=1e-3,
+                      pulse_s=0.002, lead_s=0.05)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.h5"
+        mt.write_capture(cap, path)
+        seg = segment(mt.read_capture(path))
+        assert seg.n_hits == N_HITS, seg.n_hits
+        n = seg.n_samples
+        exc = np.ascontiguousarray(seg.force[:, None, :])
+        resp = np.ascontiguousarray(seg.response)
+        rows = []
+        t_full = best(lambda: mt.estimate_frf(mt.read_capture(path)))
+        rows.append(("modaltool: read + segment + QA + windows + H1 + coherence", t_full))
+        raw = mt.read_capture(path)
+        t_frf = best(lambda: mt.estimate_frf(raw))
+        rows.append(("modaltool: segment + QA + windows + H1 + coherence (no read)", t_frf))
+        try:
+            import pyFRF
+
+            def run_pyfrf():
+                f = pyFRF.FRF(int(FS), exc=exc, resp=resp, window=("force:0.01", "none"))
+                f.get_H1()
+                f.get_coherence()
+
+            t_py = best(run_pyfrf)
+            rows.append(("pyFRF 1.x: H1 + coherence on the segmented arrays", t_py))
+        except ImportError:
+            t_py = None
+            rows.append(("pyFRF: not installed (pip install '.[bench]')", float("nan")))
+        both = np.concatenate([exc, resp], axis=1)
+        t_floor = best(lambda: np.fft.rfft(both, axis=-1))
+        rows.append(("floor: one numpy rfft pass over the same data", t_floor))
+    print(f"FRF benchmark: {N_HITS} hits x {N_CH} channels x {n} samples per hit ({FS:g} Hz)")
+    print(f"machine: {machine()}")
+    print()
+    print(f"| {'what':<62} | {'time ms':>8} | {'x floor':>7} |")
+    print(f"|{'-' * 64}|{'-' * 10}:|{'-' * 9}:|")
+    for name, t in rows:
+        print(f"| {name:<62} | {t * 1e3:8.1f} | {t / t_floor:7.2f} |")
+    if t_py:
+        print()
+        print(f"modaltool without the read is {t_py / t_frf:.2f}x the speed of pyFRF; "
+              f"{t_frf / t_floor:.2f}x the floor.")
+
+
+if __name__ == "__main__":
+    main()
