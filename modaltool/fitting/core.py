@@ -177,47 +177,75 @@ def _shape_index(n_out, n_in, outputs, inputs):
     return np.arange(n_out) * n_in
 
 
+def _refine(f, Y, quantity, lam):
+    """Refined poles, each kept where the refinement makes it unstable or over-damped."""
+    wk = noise_weights(f, Y, lam, quantity)
+    new = refine_poles(f, Y, lam, quantity, frf_weights=wk)
+    ok = (new.real < 0) & (-new.real / np.abs(new) <= MAX_DAMPING)
+    return np.where(ok, new, lam), wk
+
+
 def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band):
-    """Cluster centres → validated, refined poles. Returns (poles, info per pole)."""
+    """Cluster centres → validated, refined poles.
+
+    Returns
+    -------
+    lam : ndarray, complex
+        Every pole of the model (sorted by frequency).
+    report : ndarray of bool
+        Which of them are reported (all, unless ``near`` picks some).
+    """
     cand = np.array([c.pole for c in clusters], complex)
-    protect = ()
-    if near:
-        if cand.size == 0:
-            raise FitError("no stable pole in the band to match --near")
-        idx = []
-        for fn in near:
-            d = np.abs(np.abs(cand) / (2 * math.pi) - fn)
-            order = [int(i) for i in np.argsort(d) if int(i) not in idx]
-            if order:
-                idx.append(order[0])
-        cand = cand[sorted(idx)]
-        protect = range(cand.size)
-    if cand.size == 0:
-        return cand, []
-    wk = noise_weights(f, Y, cand, quantity)
-    keep, _ = eliminate(f, Y, cand, quantity, wk, n_modes=n_modes, shape_idx=shape_idx,
-                        protect=protect)
-    lam = cand[keep]
+    lam = cand[:0]
+    if cand.size:
+        wk = noise_weights(f, Y, cand, quantity)
+        keep, _ = eliminate(f, Y, cand, quantity, wk, n_modes=None if near else n_modes,
+                            shape_idx=shape_idx)
+        lam = cand[keep]
     for _ in range(2):
         if lam.size == 0:
             break
-        wk = noise_weights(f, Y, lam, quantity)
-        new = refine_poles(f, Y, lam, quantity, frf_weights=wk)
-        ok = (new.real < 0) & (-new.real / np.abs(new) <= MAX_DAMPING)
-        new = np.where(ok, new, lam)
-        keep, stats = eliminate(f, Y, new, quantity, wk, n_modes=n_modes, shape_idx=shape_idx,
-                                protect=range(new.size) if near else ())
+        new, wk = _refine(f, Y, quantity, lam)
+        keep, _ = eliminate(f, Y, new, quantity, wk, n_modes=None if near else n_modes,
+                            shape_idx=shape_idx)
         changed = len(keep) != new.size
         lam = new[keep]
         if not changed:
             break
-    if not near:
-        lam = _deflate(f, Y, quantity, lam, n_modes=n_modes, shape_idx=shape_idx, band=band)
+    lam = _deflate(f, Y, quantity, lam, n_modes=None if near else n_modes,
+                   shape_idx=shape_idx, band=band)
     fr = np.abs(lam) / (2 * math.pi)
     z = -lam.real / np.abs(lam)
     ok = (fr >= band[0]) & (fr <= band[1]) & (z > 0) & (z <= MAX_DAMPING)
     lam = lam[ok]
-    return lam[np.argsort(np.abs(lam))], stats
+    lam = lam[np.argsort(np.abs(lam))]
+    if not near:
+        return lam, np.ones(lam.size, bool)
+    # --near: the selected mode nearest each frequency (within 5 %), else the nearest cluster
+    chosen, added = [], []
+    for fn in near:
+        fr = np.abs(lam) / (2 * math.pi)
+        d = np.abs(fr - fn) / fn
+        free = [i for i in np.argsort(d) if i not in chosen]
+        if free and d[free[0]] <= 0.05:
+            chosen.append(int(free[0]))
+            continue
+        pool = [c.pole for c in clusters if all(abs(c.pole - p) > 1e-9 * abs(p) for p in lam)]
+        if not pool:
+            continue
+        p = min(pool, key=lambda q: abs(abs(q) / (2 * math.pi) - fn))
+        lam = np.append(lam, p)
+        chosen.append(lam.size - 1)
+        added.append(lam.size - 1)
+    if not chosen:
+        raise FitError("no stable pole in the band near the frequencies given",
+                       hint="check --near and --band")
+    if added:
+        lam, _ = _refine(f, Y, quantity, lam)
+    order = np.argsort(np.abs(lam))
+    report = np.zeros(lam.size, bool)
+    report[chosen] = True
+    return lam[order], report[order]
 
 
 def _deflate(f, Y, quantity, lam, *, n_modes, shape_idx, band, rounds=3):
@@ -331,8 +359,8 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
     diagram, clusters = _multiband_clusters(method, f, Y, orders, inner,
                                             auto_order=max_order_opt is None)
     shape_idx = _shape_index(n_out, n_in, acc.outputs, acc.inputs)
-    lam, _ = _select(f, Y, "accelerance", clusters, n_modes=n_modes, near=near,
-                     shape_idx=shape_idx, band=inner)
+    lam, report = _select(f, Y, "accelerance", clusters, n_modes=n_modes, near=near,
+                          shape_idx=shape_idx, band=inner)
     if lam.size == 0:
         raise FitError(f"no stable mode found in the band {b[0]:.4g}-{b[1]:.4g} Hz",
                        hint="check the band and the data, or give --near")
@@ -344,6 +372,8 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
     modes = []
     no_dp = False
     for r, p in enumerate(lam):
+        if not report[r]:
+            continue
         p_true = p + (1.0 / tau if tau else 0.0)
         fn_raw, z_raw = modal_from_pole(p)
         if p_true.real >= 0:

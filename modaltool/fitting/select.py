@@ -22,6 +22,9 @@ from .lsfd import lsfd, lsfd_basis
 
 __all__ = ["noise_weights", "eliminate"]
 
+#: noise floor relative to the data's RMS (−100 dB): nothing below it counts as a mode
+REL_FLOOR = 1e-5
+
 
 def noise_weights(frequency_hz, Y, poles, quantity) -> np.ndarray:
     """1/σ per FRF, σ the RMS residual per real component of an LSFD fit with ``poles``."""
@@ -82,7 +85,9 @@ def eliminate(frequency_hz, Y, poles, quantity, frf_weights, *, n_modes=None, f_
         ss = float(full.rss.sum())
         p_mode = 2 * n_frf + 2
         dof = max(1, 2 * n_f * n_frf - len(keep) * p_mode - 2 * n_frf)
-        s2 = max(ss / dof, 1e-300)
+        # noise variance per real component, floored at REL_FLOOR of the data's RMS so that
+        # noise-free data do not turn rounding errors into "significant" modes
+        s2 = max(ss / dof, (REL_FLOOR ** 2) * float(np.mean(np.abs(Yw) ** 2)) / 2, 1e-300)
         A = lsfd_basis(f, lam[keep], quantity)
         stats = {}
         for j, i in enumerate(keep):
