@@ -25,7 +25,7 @@ from .errors import FitError, InputError, ModaltoolError
 from .modal import ModalModel, Mode
 
 __all__ = ["report_dict", "report_text", "write_report", "read_report", "validate_report",
-           "load_schema", "SCHEMA_VERSION"]
+           "load_schema", "yaml_text", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = 1
 _FIX = "fix the report"
@@ -190,6 +190,12 @@ def _dump(d: dict) -> str:
 
     return yaml.dump(d, Dumper=_dumper(), sort_keys=False, default_flow_style=False,
                      allow_unicode=True, width=100)
+
+
+def yaml_text(obj: dict) -> str:
+    """Deterministic YAML of a plain dict (the report's dumper: fixed key order, full-precision
+    floats, short lists inline, no aliases); NaN or inf is refused (FitError)."""
+    return _dump(_plain(obj, ""))
 
 
 def report_text(model: ModalModel) -> str:

@@ -77,18 +77,24 @@ def residual_vibration(amplitudes, times_s, frequency_hz, damping_ratio=0.0) -> 
 def insensitivity(amplitudes, times_s, frequency_hz, damping_ratio=0.0, vtol=0.05) -> float:
     """Width of the contiguous band around ``frequency_hz`` where ``V ≤ vtol``, divided by it.
 
-    Returns 0 when ``V > vtol`` at ``frequency_hz`` itself.
+    An EI-type shaper has ``V ≈ vtol`` at its own frequency (a hump); when V there is above
+    ``vtol`` by less than 10 %, the band is measured at that level. Returns 0 when V at
+    ``frequency_hz`` is further above ``vtol``.
     """
     from scipy.optimize import brentq
 
     f0 = float(frequency_hz)
-    lim = vtol * (1 + 1e-9)
+    v0 = float(residual_vibration(amplitudes, times_s, f0, damping_ratio))
+    if v0 > 1.1 * vtol:
+        return 0.0
+    # an EI shaper sits at V ≈ vtol at its own frequency (a hump): measure its band at that level
+    near = residual_vibration(amplitudes, times_s, f0 * np.linspace(0.95, 1.05, 201), damping_ratio)
+    hump = float(near.max())
+    lim = (max(vtol, hump) if hump <= 1.1 * vtol else max(vtol, v0)) * (1 + 1e-9)
 
     def g(r):
         return float(residual_vibration(amplitudes, times_s, r * f0, damping_ratio)) - lim
 
-    if g(1.0) > 0:
-        return 0.0
     edges = []
     for sign in (-1.0, 1.0):
         step, r = 1e-3, 1.0
