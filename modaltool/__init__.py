@@ -28,6 +28,9 @@ _LAZY = {
     "simulate": "synth",
     "describe": "pipeline", "frf_from_file": "pipeline", "simulate_file": "pipeline",
     "read_report": "report", "write_report": "report", "report_text": "report",
+    "report_dict": "report",
+    "design_shaper": "design", "design_tmd": "design", "design_notch": "design",
+    "stability_lobes": "design", "estimate_two_mass": "design", "estimate_cantilever": "design",
 }
 
 
