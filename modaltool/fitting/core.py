@@ -94,15 +94,30 @@ def choose_band(frf, band=None) -> tuple:
     return (lo, hi)
 
 
+def _count_peaks(s: np.ndarray, prominence: float) -> int:
+    """Local maxima of ``s`` standing at least ``prominence`` above the higher of their two
+    bases (the lowest value on each side before a higher point), as scipy.signal.find_peaks."""
+    i = np.flatnonzero((s[1:-1] > s[:-2]) & (s[1:-1] >= s[2:])) + 1
+    n = 0
+    for k in i:
+        left = s[:k][::-1]
+        hl = np.flatnonzero(left > s[k])
+        lb = left[:hl[0]].min() if hl.size else left.min()
+        right = s[k + 1:]
+        hr = np.flatnonzero(right > s[k])
+        rb = right[:hr[0]].min() if hr.size else right.min()
+        if s[k] - max(lb, rb) >= prominence:
+            n += 1
+    return n
+
+
 def _default_max_order(f, Y) -> int:
     """Twice-plus-margin the number of peaks of the summed magnitude, within 40 … 160."""
-    from scipy.signal import find_peaks
-
     s = 10 * np.log10(np.sum(np.abs(Y) ** 2, axis=0) + 1e-300)
     n = max(3, int(0.002 * s.size) | 1)
     s = np.convolve(s, np.ones(n) / n, mode="same")
-    peaks, _ = find_peaks(s, prominence=3.0)
-    return int(min(160, max(40, 2 * (2 * len(peaks) + 12))))
+    n_peaks = _count_peaks(s[n:-n] if s.size > 4 * n else s, 3.0)
+    return int(min(160, max(40, 2 * (2 * n_peaks + 12))))
 
 
 def _orders(max_order: int, method: str):

@@ -60,8 +60,9 @@ def forsythe(x, weight, n: int):
         if k > 0:
             v = v - beta[k] * P[:, k - 1]
         # re-orthogonalise against the same-parity polynomials (values only)
-        for j in range((k + 1) % 2, k + 1, 2):
-            v = v - np.sum(w * v * P[:, j]) * P[:, j]
+        same = P[:, (k + 1) % 2:k + 1:2]
+        for _ in range(2):
+            v = v - same @ (same.T @ (w * v))
         nrm = np.sqrt(np.sum(w * v * v))
         if nrm == 0 or not np.isfinite(nrm):
             raise InputError("RFP: the orthogonal polynomial basis broke down",
@@ -119,7 +120,8 @@ def _prepare(frequency_hz, H, n_max, extra, line_weight=None):
     Phi = Pn * jn[None, :]  # (n_f, m+1)
     Theta = Pd * jd[None, :]  # (n_f, n+1)
     # X_k = Re Φᴴ diag(h_k) Θ for every FRF: (n_frf, m+1, n+1)
-    X = np.einsum("ia,ki,ib->kab", Phi.conj() * lw[:, None], Ys, Theta).real
+    A = (Phi.conj() * lw[:, None]).T  # (m+1, n_f)
+    X = (A[None, :, :] @ (Ys[:, :, None] * Theta[None, :, :])).real
     return dict(f=f, wmax=wmax, scale=scale, X=X, bn=bn, bd=bd, jn=jn, jd=jd, extra=extra,
                 Theta=Theta, p0n=1.0 / np.sqrt(np.sum(wn)), p0d=1.0 / np.sqrt(np.sum(wd)))
 
@@ -127,7 +129,8 @@ def _prepare(frequency_hz, H, n_max, extra, line_weight=None):
 def _solve_order(prep, n):
     m = n - 1 + prep["extra"]
     X = prep["X"][:, :m + 1, :n + 1]
-    A = np.eye(n + 1) - np.einsum("kab,kac->bc", X, X)
+    Xf = X.transpose(1, 0, 2).reshape(-1, n + 1)
+    A = np.eye(n + 1) - Xf.T @ Xf
     A = 0.5 * (A + A.T)
     try:
         dd = np.linalg.solve(A[:n, :n], -A[:n, n])
