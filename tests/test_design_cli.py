@@ -186,3 +186,27 @@ def test_bad_report_one_line_exit_2(tmp_path, case, cmd):
 def test_help(cmd):
     res = run(*cmd, "--help")
     assert res.exit_code == 0 and len(res.stdout.splitlines()) > 3
+
+
+def test_lobes_from_frf_file(tmp_path):
+    from modaltool.capture import Channel
+    from modaltool.frf import FRFSet
+    from modaltool.io import write_frf
+
+    k, m, z = 5e6, 100.0, 0.02
+    f = np.linspace(1, 100, 9901)
+    w = 2 * np.pi * f
+    G = 1 / (k - m * w * w + 2j * z * math.sqrt(k * m) * w)
+    frf = FRFSet(f, (-(w ** 2) * G)[None, None, :], None,
+                 (Channel.from_name("tcp:+X", "acceleration"),), (Channel("", "tcp", "+X", "force"),))
+    p = tmp_path / "frf.h5"
+    write_frf(frf, p)
+    js = json.loads(run("lobes", p, "--kf", 8e8, "--json").stdout)
+    assert js["absolute_limit_m"] == pytest.approx(0.2550e-3, rel=1e-3)
+
+
+def test_sig_format():
+    from modaltool.design.tables import sig
+
+    assert sig(16.9028) == "16.90" and sig(4857.01) == "4857" and sig(61370.4) == "61370"
+    assert sig(0.0857493) == "0.08575" and sig(None) == "-"

@@ -9,7 +9,10 @@ def sig(x, n: int = 4) -> str:
     """``x`` to ``n`` significant figures, trailing zeros kept (``16.90``), no trailing dot."""
     if x is None:
         return "-"
-    s = f"{float(x):#.{n}g}"
+    x = float(x)
+    if 1e4 <= abs(x) < 1e12:  # 61370, not 6.137e+04
+        return f"{float(f'{x:.{n}g}'):.0f}"
+    s = f"{x:#.{n}g}"
     if "e" not in s and s.endswith("."):
         s = s[:-1]
     return s
