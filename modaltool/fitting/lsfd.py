@@ -72,6 +72,31 @@ def lsfd_basis(frequency_hz, poles, quantity: str = "accelerance", *, lower: boo
     return cols
 
 
+def _ls(A: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Least squares of a real, column-scaled, tall ``A x = Y``.
+
+    Corrected semi-normal equations (Cholesky of AᵀA plus one refinement step: as accurate as
+    QR for the condition numbers met here, and free of the tall-matrix factorisation that is
+    slow on a busy multi-threaded BLAS); SVD least squares when AᵀA is near singular (two
+    equal poles).
+    """
+    G = A.T @ A
+    try:
+        L = np.linalg.cholesky(G)
+        d = np.abs(np.diag(L))
+        if d.min() <= 1e-7 * d.max():
+            raise np.linalg.LinAlgError
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(A, Y, rcond=None)[0]
+
+    def solve(B):
+        return np.linalg.solve(L.T, np.linalg.solve(L, B))
+
+    x = solve(A.T @ Y)
+    x = x + solve(A.T @ (Y - A @ x))
+    return x
+
+
 def _solve(A: np.ndarray, Y: np.ndarray, w=None):
     """Real least squares of complex ``A x = Y`` (x real), columns scaled; returns x, fit."""
     if w is not None:
@@ -81,7 +106,7 @@ def _solve(A: np.ndarray, Y: np.ndarray, w=None):
     Yr = np.concatenate([Y.real, Y.imag], axis=0)
     scale = np.sqrt(np.sum(Ar ** 2, axis=0))
     scale[scale == 0] = 1.0
-    x, *_ = np.linalg.lstsq(Ar / scale, Yr, rcond=None)
+    x = _ls(Ar / scale, Yr)
     return x / scale[:, None]
 
 
@@ -189,8 +214,8 @@ def refine_poles(frequency_hz, H, poles, quantity: str = "accelerance", *,
         Ar = np.concatenate([A.real, A.imag], axis=0)
         scale = np.sqrt(np.sum(Ar ** 2, axis=0))
         scale[scale == 0] = 1.0
-        Q, _ = np.linalg.qr(Ar / scale)
-        r = Yr - Q @ (Q.T @ Yr)
+        As = Ar / scale
+        r = Yr - As @ _ls(As, Yr)
         return r.ravel()
 
     try:
