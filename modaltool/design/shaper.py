@@ -27,6 +27,8 @@ from ..capture import readonly
 from ..errors import FitError, InputError
 from ..modal import ModalModel
 from ._common import DesignMode, DesignWarning, check_positive, pick_modes
+from .servo import quantize
+from .trajectory import apply_shaper  # noqa: F401  (re-exported)
 
 __all__ = ["SHAPER_TYPES", "Shaper", "ShaperDesign", "shaper_impulses", "residual_vibration",
            "insensitivity", "convolve", "si_shaper", "quantize", "design_shaper", "apply_shaper"]
@@ -330,64 +332,6 @@ def si_shaper(band_hz, damping_ratio=0.0, vtol: float = 0.05, max_impulses: int 
 
 
 # --------------------------------------------------------------------------------------------
-# servo-period rounding
-# --------------------------------------------------------------------------------------------
-
-def quantize(amplitudes, times_s, servo_period_s: float, modes) -> tuple[np.ndarray, np.ndarray]:
-    """Put the impulses on the controller's tick grid and re-solve their amplitudes.
-
-    Each impulse time is replaced by the ticks just before and after it; the amplitudes on those
-    ticks (``≥ 0`` for a positive shaper) are solved by least squares so that the complex
-    residual of the train matches the continuous shaper's at every design mode (weighted 1000:
-    a zero there stays ≈ 0) and over ±40 % around it, with ``ΣA = 1`` exactly.
-
-    Parameters
-    ----------
-    amplitudes, times_s : array_like
-        The continuous-time shaper.
-    servo_period_s : float
-        Controller tick, s.
-    modes : sequence of (frequency_hz, damping_ratio)
-        The design modes.
-
-    Returns
-    -------
-    amplitudes, times_s : ndarray
-        Times are integer multiples of ``servo_period_s``.
-    """
-    from scipy.optimize import nnls
-
-    Ts = check_positive("servo_period_s", servo_period_s)
-    A = np.asarray(amplitudes, float)
-    t = np.asarray(times_s, float)
-    ticks = np.unique(np.concatenate([np.floor(t / Ts + 1e-9), np.ceil(t / Ts - 1e-9)]))
-    tq = ticks * Ts
-    rows, target = [], []
-    t_ref = max(t[-1], tq[-1])
-
-    def train(f, z, tt):
-        w = 2 * math.pi * f
-        return np.exp(z * w * (tt - t_ref)) * np.exp(1j * w * math.sqrt(1 - z * z) * tt)
-
-    for f, z in modes:
-        for r, wgt in [(1.0, 1000.0)] + [(r, 1.0) for r in np.linspace(0.6, 1.4, 17)]:
-            a_row = train(r * f, z, tq) * wgt
-            goal = np.sum(A * train(r * f, z, t)) * wgt
-            rows += [a_row.real, a_row.imag]
-            target += [goal.real, goal.imag]
-    rows.append(np.full(tq.size, 1e5))
-    target.append(1e5)
-    M, b = np.array(rows), np.array(target)
-    if np.all(A >= 0):
-        x, _ = nnls(M, b, maxiter=50 * tq.size)
-    else:
-        x = np.linalg.lstsq(M, b, rcond=None)[0]
-    keep = np.abs(x) > 1e-12
-    x, tq = x[keep], tq[keep]
-    return x / x.sum(), tq
-
-
-# --------------------------------------------------------------------------------------------
 # the design
 # --------------------------------------------------------------------------------------------
 
@@ -618,54 +562,3 @@ def design_shaper(target, type: str | None = None, *, damping_ratio: float | Non
     return ShaperDesign(typ, shaper, tuple(design_modes), tuple(bands), ins, tuple(rows), vtol,
                         None if servo_period_s is None else float(servo_period_s), before, curve,
                         tuple(notes))
-
-
-# --------------------------------------------------------------------------------------------
-# shaping a trajectory
-# --------------------------------------------------------------------------------------------
-
-def apply_shaper(amplitudes, times_s, time, positions) -> tuple[np.ndarray, np.ndarray]:
-    """Convolve a sampled trajectory with a shaper, keeping the final position exactly.
-
-    ``y(t) = Σ A_i x(t − t_i)``, with ``x`` held at its first value before the start and at its
-    last after the end (linear interpolation between samples). The output runs ``duration`` longer,
-    on the same sample spacing, and ends exactly at the input's final position.
-
-    Parameters
-    ----------
-    amplitudes, times_s : array_like
-        The shaper.
-    time : array_like, shape (n,)
-        Uniform sample times, s.
-    positions : array_like, shape (n,) or (n, n_axes)
-
-    Returns
-    -------
-    time_out : ndarray, shape (n + m,)
-    shaped : ndarray, shape (n + m,) or (n + m, n_axes)
-    """
-    A = np.asarray(amplitudes, float)
-    ts = np.asarray(times_s, float)
-    t = np.asarray(time, float)
-    x = np.asarray(positions, float)
-    one = x.ndim == 1
-    x = x[:, None] if one else x
-    if t.ndim != 1 or t.size < 2 or x.shape[0] != t.size:
-        raise InputError("a trajectory needs a time column and at least two samples")
-    dt = np.diff(t)
-    if not np.all(dt > 0) or np.ptp(dt) > 1e-6 * dt.mean():
-        raise InputError("trajectory time must be uniform and increasing",
-                         hint="resample the trajectory on a fixed period first")
-    if not np.all(np.isfinite(x)):
-        raise InputError("trajectory holds NaN or inf")
-    h = dt.mean()
-    extra = int(math.ceil(ts[-1] / h - 1e-9))
-    tout = t[0] + h * np.arange(t.size + extra)
-    y = np.zeros((tout.size, x.shape[1]))
-    for a, ti in zip(A, ts):
-        for k in range(x.shape[1]):
-            y[:, k] += a * np.interp(tout - ti, t, x[:, k])
-    done = tout >= t[-1] + ts[-1] - 1e-9 * h
-    y[done] = x[-1]
-    y[-1] = x[-1]
-    return tout, (y[:, 0] if one else y)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import re
 from pathlib import Path
 
@@ -15,7 +16,7 @@ import numpy as np
 from ..atomic import atomic_output
 from ..errors import InputError
 
-__all__ = ["read_trajectory", "write_trajectory", "shape_trajectory_file"]
+__all__ = ["apply_shaper", "read_trajectory", "write_trajectory", "shape_trajectory_file"]
 
 _TIME = re.compile(r"^\s*(t|time)\s*(\[\s*s\s*\])?\s*$", re.IGNORECASE)
 
@@ -71,8 +72,6 @@ def write_trajectory(path, time, positions, axes, time_name="time [s]", inputs=(
 
 def shape_trajectory_file(shaper, src, dst) -> dict:
     """Shape the trajectory in ``src`` with ``shaper`` (a :class:`~.shaper.Shaper`) into ``dst``."""
-    from .shaper import apply_shaper
-
     t, x, axes, tname = read_trajectory(src)
     try:
         tout, y = apply_shaper(shaper.amplitudes, shaper.times_s, t, x)
@@ -81,3 +80,52 @@ def shape_trajectory_file(shaper, src, dst) -> dict:
     write_trajectory(dst, tout, y, axes, tname, inputs=[src])
     return {"input": str(src), "output": str(dst), "samples_in": int(t.size),
             "samples_out": int(tout.size), "added_s": float(tout[-1] - t[-1])}
+
+
+# --------------------------------------------------------------------------------------------
+
+def apply_shaper(amplitudes, times_s, time, positions) -> tuple[np.ndarray, np.ndarray]:
+    """Convolve a sampled trajectory with a shaper, keeping the final position exactly.
+
+    ``y(t) = Σ A_i x(t − t_i)``, with ``x`` held at its first value before the start and at its
+    last after the end (linear interpolation between samples). The output runs ``duration`` longer,
+    on the same sample spacing, and ends exactly at the input's final position.
+
+    Parameters
+    ----------
+    amplitudes, times_s : array_like
+        The shaper.
+    time : array_like, shape (n,)
+        Uniform sample times, s.
+    positions : array_like, shape (n,) or (n, n_axes)
+
+    Returns
+    -------
+    time_out : ndarray, shape (n + m,)
+    shaped : ndarray, shape (n + m,) or (n + m, n_axes)
+    """
+    A = np.asarray(amplitudes, float)
+    ts = np.asarray(times_s, float)
+    t = np.asarray(time, float)
+    x = np.asarray(positions, float)
+    one = x.ndim == 1
+    x = x[:, None] if one else x
+    if t.ndim != 1 or t.size < 2 or x.shape[0] != t.size:
+        raise InputError("a trajectory needs a time column and at least two samples")
+    dt = np.diff(t)
+    if not np.all(dt > 0) or np.ptp(dt) > 1e-6 * dt.mean():
+        raise InputError("trajectory time must be uniform and increasing",
+                         hint="resample the trajectory on a fixed period first")
+    if not np.all(np.isfinite(x)):
+        raise InputError("trajectory holds NaN or inf")
+    h = dt.mean()
+    extra = int(math.ceil(ts[-1] / h - 1e-9))
+    tout = t[0] + h * np.arange(t.size + extra)
+    y = np.zeros((tout.size, x.shape[1]))
+    for a, ti in zip(A, ts):
+        for k in range(x.shape[1]):
+            y[:, k] += a * np.interp(tout - ti, t, x[:, k])
+    done = tout >= t[-1] + ts[-1] - 1e-9 * h
+    y[done] = x[-1]
+    y[-1] = x[-1]
+    return tout, (y[:, 0] if one else y)
