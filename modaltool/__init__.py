@@ -7,8 +7,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from .capture import Capture, Channel  # noqa: E402
-from .errors import (  # noqa: E402
+from .errors import (  # noqa: E402  (no numpy: `modaltool --help` starts without it)
     DataQualityWarning,
     FitError,
     HitRejectedWarning,
@@ -16,11 +15,12 @@ from .errors import (  # noqa: E402
     LowCoherenceWarning,
     ModaltoolError,
 )
-from .frf import FRFSet  # noqa: E402
-from .modal import ModalModel, Mode, mac, mpc, synthesize  # noqa: E402
 
 #: public name -> module it lives in, imported on first use (keeps `import modaltool` light)
 _LAZY = {
+    "Capture": "capture", "Channel": "capture", "FRFSet": "frf",
+    "Mode": "modal", "ModalModel": "modal", "mac": "modal", "mpc": "modal",
+    "synthesize": "modal",
     "read_capture": "io", "write_capture": "io", "read_frf": "io", "write_frf": "io",
     "file_kind": "io",
     "estimate_frf": "frf",
@@ -31,6 +31,7 @@ _LAZY = {
     "report_dict": "report",
     "design_shaper": "design", "design_tmd": "design", "design_notch": "design",
     "stability_lobes": "design", "estimate_two_mass": "design", "estimate_cantilever": "design",
+    "fit_modes": "fitting", "fit_capture": "fitting", "fit_file": "fitting",
 }
 
 
@@ -49,20 +50,5 @@ def __dir__():
     return sorted(set(globals()) | set(_LAZY))
 
 
-__all__ = [
-    "__version__",
-    "Capture",
-    "Channel",
-    "FRFSet",
-    "Mode",
-    "ModalModel",
-    "mac",
-    "mpc",
-    "synthesize",
-    "ModaltoolError",
-    "InputError",
-    "FitError",
-    "DataQualityWarning",
-    "LowCoherenceWarning",
-    "HitRejectedWarning",
-]
+__all__ = ["__version__", "ModaltoolError", "InputError", "FitError", "DataQualityWarning",
+           "LowCoherenceWarning", "HitRejectedWarning", *_LAZY]
