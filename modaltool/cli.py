@@ -65,9 +65,55 @@ def echo_json(obj) -> None:
     click.echo(json.dumps(obj, indent=1, sort_keys=False, allow_nan=False))
 
 
+def _command_tree(group) -> dict:
+    """Command name -> option names (or a nested tree for a group), for config checking."""
+    from .config import Options
+
+    tree = {}
+    for name, cmd in group.commands.items():
+        if isinstance(cmd, click.Group):
+            tree[name] = _command_tree(cmd)
+            continue
+        opts = Options()
+        opts.shown = set()
+        for p in cmd.params:
+            if isinstance(p, click.Option) and p.name not in ("help",):
+                for o in p.opts:  # not --no-X: its value would read inverted
+                    if o.startswith("--"):
+                        opts[o[2:].replace("-", "_")] = p.name
+                        opts.shown.add(o[2:])
+                opts.setdefault(p.name, p.name)
+        tree[name] = opts
+    return tree
+
+
+def _load_lab_config(ctx, param, value):
+    """``--config`` callback: the lab's defaults become click's default_map."""
+    if not value:
+        return value
+    from .config import check_config, load_config
+
+    try:
+        ctx.default_map = check_config(load_config(value), _command_tree(ctx.command), value)
+    except ModaltoolError as exc:
+        if ctx.params.get("debug"):
+            raise
+        click.echo(f"Error: {exc.message}", err=True)
+        ctx.exit(exc.exit_status)
+    return value
+
+
+def _terminate(signum, frame):  # pragma: no cover - exercised by the kill test in a subprocess
+    raise SystemExit(128 + signum)
+
+
 @click.group(context_settings=CONTEXT)
 @click.version_option(__version__, prog_name="modaltool")
-@click.option("--debug", is_flag=True, help="Show the full traceback on errors.")
+@click.option("--debug", is_flag=True, is_eager=True, help="Show the full traceback on errors.")
+@click.option("--config", type=click.Path(dir_okay=False), envvar="MODALTOOL_CONFIG",
+              callback=_load_lab_config, expose_value=False,
+              help="Lab configuration (YAML): default options per command; also "
+                   "MODALTOOL_CONFIG. Command-line options override it.")
 def main(debug):
     """Experimental modal analysis and vibration-control design for bump-tested structures.
 
@@ -78,6 +124,11 @@ def main(debug):
       modaltool fit bump.h5 -o report.yaml  modes: frequency, damping, modal mass, shape
       modaltool shaper --zvd report.yaml  an input shaper for the dominant mode
     """
+    import signal
+
+    # SIGTERM unwinds like Ctrl-C, so a write in progress removes its temporary file
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _terminate)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -125,8 +176,8 @@ def frf_options(func):
         click.option("--exp-window", default="auto", show_default=True, metavar="auto|off|TAU_S",
                      help="Exponential window: only when the response has not decayed (auto), "
                           "never (off), or with this time constant in s."),
-        click.option("--no-force-window", "force_window", is_flag=True, flag_value=False,
-                     default=True, help="Do not apply the force window."),
+        click.option("--force-window/--no-force-window", default=True, show_default=True,
+                     help="Apply the force window (a box around the pulse, cosine tapers)."),
         click.option("--keep-all", is_flag=True, help="Keep hits that fail the quality checks."),
     ]
     for o in reversed(opts):

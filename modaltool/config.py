@@ -1,0 +1,111 @@
+"""Lab configuration: default options per command, kept in a YAML file under version control.
+
+.. code-block:: yaml
+
+    # lab.yaml
+    fit:
+      band: "2:200"
+      exp_window: auto
+    frf:
+      estimator: H1
+    plot:            # a command group: one mapping per subcommand
+      frf: {dpi: 150}
+
+``modaltool --config lab.yaml fit bump.h5`` (or ``MODALTOOL_CONFIG=lab.yaml``) takes these as the
+defaults; options on the command line override them. Keys are option names with ``-`` or ``_``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+from .errors import InputError
+
+__all__ = ["load_config", "check_config", "Options"]
+
+
+class Options(dict):
+    """The options of one command: each accepted key (option name as typed, with ``_`` for
+    ``-``, or the parameter's own name) -> the parameter name click uses; ``shown`` holds the
+    names as typed on the command line, for messages."""
+
+    shown: set
+
+
+def load_config(path) -> dict:
+    """Read a lab configuration file: a mapping of command name to a mapping of options.
+
+    Raises
+    ------
+    InputError
+        The file is missing, not YAML, or not a mapping of mappings.
+    """
+    import yaml
+
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("configuration file not found", file=p,
+                         hint="check --config or MODALTOOL_CONFIG") from None
+    except (OSError, UnicodeError) as exc:
+        raise InputError(f"cannot read the configuration: {exc}", file=p) from None
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise InputError(f"not valid YAML{where}", file=p,
+                         hint="write the configuration as 'command: {option: value}'") from None
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise InputError("the configuration must be a mapping of commands to options", file=p,
+                         hint="write it as 'fit: {band: \"2:200\"}'")
+    return doc
+
+
+def _norm(key: str) -> str:
+    return str(key).replace("-", "_")
+
+
+def check_config(doc: Mapping, commands: Mapping[str, Any], file, prefix: str = "") -> dict:
+    """Validate a configuration against the command tree and return click's ``default_map``.
+
+    Parameters
+    ----------
+    doc : mapping
+        As read by :func:`load_config`.
+    commands : mapping
+        Command name -> :class:`Options`, or -> a nested mapping for a command group.
+    file : path-like
+        Named in errors.
+
+    Raises
+    ------
+    InputError
+        An unknown command or option, or a command whose options are not a mapping.
+    """
+    out: dict = {}
+    for cmd, opts in doc.items():
+        where = f"{prefix}{cmd}"
+        if cmd not in commands:
+            raise InputError(f"{where!r} is not a modaltool command", file=file,
+                             hint="known: " + ", ".join(sorted(commands)))
+        known = commands[cmd]
+        if not isinstance(opts, dict):
+            raise InputError(f"{where} must be a mapping of options", file=file,
+                             hint=f"write it as '{cmd}: {{option: value}}'")
+        if not isinstance(known, Options):
+            out[cmd] = check_config(opts, known, file, prefix=f"{where}.")
+            continue
+        sub = {}
+        for key, value in opts.items():
+            k = _norm(key)
+            if k not in known:
+                shown = sorted(getattr(known, "shown", known))
+                raise InputError(f"{where}.{key} is not an option of 'modaltool {where.replace('.', ' ')}'",
+                                 file=file, hint="known: " + ", ".join(shown))
+            sub[known[k]] = value
+        out[cmd] = sub
+    return out
