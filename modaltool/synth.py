@@ -39,7 +39,8 @@ def simulate(model: ModalModel, *, n_hits: int = 5, fs: float = 1024.0,
              force_spread: float = 0.05, noise_force: float = 0.0, noise_response: float = 0.0,
              seed: int = 0, double_hit: int | None = None, double_hit_delay_s: float = 0.015,
              double_hit_fraction: float = 0.4, overload: str | None = None,
-             overload_hit: int = 0, overload_level: float = 0.6, lead_s: float = 0.1) -> Capture:
+             overload_hit: int = 0, overload_level: float = 0.6, lead_s: float = 0.1,
+             record_s: float | None = None) -> Capture:
     """A continuous impact-test record of ``model``.
 
     Parameters
@@ -72,6 +73,10 @@ def simulate(model: ModalModel, *, n_hits: int = 5, fs: float = 1024.0,
         hit's peak when there is no other hit).
     lead_s : float
         Time from the start of each hit's frame to its pulse, s (default 0.1).
+    record_s : float, optional
+        Record only this long per hit: a pre-segmented capture ``(n_hits, n)`` of frames that
+        start ``lead_s`` before each pulse and are cut before the ring-down ends, as a recorder
+        with a short frame makes (the hits themselves are far apart and do not overlap).
 
     Returns
     -------
@@ -150,12 +155,24 @@ def simulate(model: ModalModel, *, n_hits: int = 5, fs: float = 1024.0,
         force = force + noise_force * rng.standard_normal(n)
     if noise_response:
         resp = resp + noise_response * rng.standard_normal(resp.shape)
+    segmented = False
+    if record_s is not None:
+        rec = int(round(record_s * fs))
+        if not lead < rec <= gap:
+            raise InputError(f"`record_s` must be longer than `lead_s` and at most the frame "
+                             f"({gap / fs:g} s), got {record_s!r}")
+        force = np.stack([force[k * gap:k * gap + rec] for k in range(n_hits)])
+        resp = np.stack([resp[:, k * gap:k * gap + rec] for k in range(n_hits)])
+        segmented = True
     inp = model.inputs[0]
     fch = Channel(inp.name, inp.point, inp.direction, "force", "N")
     outs = tuple(Channel(c.name, c.point, c.direction, "acceleration", "m/s^2")
                  for c in model.outputs)
     meta = {"simulated": {"n_hits": n_hits, "fs": fs, "frame_s": gap / fs, "pulse_s": pulse_s,
                           "peak_force": peak_force, "noise_force": noise_force,
-                          "noise_response": noise_response, "seed": seed},
+                          "noise_response": noise_response, "seed": seed,
+                          "record_s": record_s},
             "force_point": inp.point, "force_direction": list(inp.direction)}
-    return Capture(fs, force, resp, fch, outs, meta)
+    if segmented:
+        meta["hit_starts_s"] = [k * gap / fs for k in range(n_hits)]
+    return Capture(fs, force, resp, fch, outs, meta, segmented=segmented)

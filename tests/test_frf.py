@@ -9,6 +9,7 @@ from modaltool.errors import HitRejectedWarning, InputError, LowCoherenceWarning
 from modaltool.frf import FRFSet, estimate_frf, excited_band, spectra_to_frf
 from modaltool.modal import synthesize
 from modaltool.synth import simulate
+from modaltool.windows import exponential_window, tail_ratio
 
 
 def _rel_err(frf, H):
@@ -111,6 +112,21 @@ class TestHitsAndWindows:
         assert off.processing[2]["exponential_tau_s"] is None
         given = estimate_frf(cap, exp_window=0.5)
         assert given.processing[2]["exponential_tau_s"] == 0.5
+
+    def test_short_records_are_presegmented_and_windowed(self):
+        model = sdof(10.0, 0.005, 2.0)
+        cap = simulate(model, n_hits=3, record_s=1.5, fs=512.0)
+        assert cap.segmented and cap.force.shape == (3, 768)
+        frf = estimate_frf(cap)
+        tau = frf.processing[2]["exponential_tau_s"]
+        trig = frf.processing[2]["trigger_s"]
+        T = 767 / 512 - trig
+        # the window ends between 1 % and 50 % ...
+        assert T / math.log(100) * (1 - 1e-9) <= tau <= T / math.log(2)
+        # ... and brings the worst tail to about 0.1 % of its peak
+        w = exponential_window(768, 512.0, round(trig * 512), tau)
+        worst = max(tail_ratio(cap.response[h, 0] * w, round(trig * 512)) for h in range(3))
+        assert worst < 1.5e-3
 
     def test_bad_exp_window(self, sdof_model):
         cap = simulate(sdof_model, n_hits=2, fs=512.0)
