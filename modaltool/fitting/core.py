@@ -185,6 +185,26 @@ def _multiband_clusters(method, f, Y, orders, inner, *, auto_order=True):
     return diagram, kept
 
 
+def _drive_weights(outputs, inputs):
+    """Weights over the flattened FRFs ``(out·in)`` giving the driving-point FRF, or None."""
+    from ..modal import _channel_weights, driving_point_weights
+
+    n_out, n_in = len(outputs), len(inputs)
+    v = np.zeros(n_out * n_in)
+    if n_out == 1 and n_in > 1:
+        w = _channel_weights(inputs, outputs[0].point, outputs[0].direction)
+        if w is None:
+            return None
+        v[:n_in] = w
+        return v
+    for k in range(n_in):
+        w = driving_point_weights(outputs, inputs, k)
+        if w is not None:
+            v[np.arange(n_out) * n_in + k] = w
+            return v
+    return None
+
+
 def _shape_index(n_out, n_in, outputs, inputs):
     """FRF indices of one reference (for MPC): outputs of input 0, or inputs of a roving set."""
     if n_out == 1 and n_in > 1:
@@ -200,7 +220,21 @@ def _refine(f, Y, quantity, lam):
     return np.where(ok, new, lam), wk
 
 
-def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band):
+def _refine_eliminate(f, Y, quantity, lam, *, n_modes, shape_idx, drive, rounds=4):
+    """Refine the poles, drop what the validation rejects, and again until nothing changes."""
+    for _ in range(rounds):
+        if lam.size == 0:
+            break
+        new, wk = _refine(f, Y, quantity, lam)
+        keep, _ = eliminate(f, Y, new, quantity, wk, n_modes=n_modes, shape_idx=shape_idx,
+                            drive=drive)
+        lam = new[keep]
+        if len(keep) == new.size:
+            break
+    return lam
+
+
+def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, drive=None):
     """Cluster centres → validated, refined poles.
 
     Returns
@@ -212,23 +246,15 @@ def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band):
     """
     cand = np.array([c.pole for c in clusters], complex)
     lam = cand[:0]
+    nm = None if near else n_modes
     if cand.size:
         wk = noise_weights(f, Y, cand, quantity)
-        keep, _ = eliminate(f, Y, cand, quantity, wk, n_modes=None if near else n_modes,
-                            shape_idx=shape_idx)
-        lam = cand[keep]
-    for _ in range(2):
-        if lam.size == 0:
-            break
-        new, wk = _refine(f, Y, quantity, lam)
-        keep, _ = eliminate(f, Y, new, quantity, wk, n_modes=None if near else n_modes,
-                            shape_idx=shape_idx)
-        changed = len(keep) != new.size
-        lam = new[keep]
-        if not changed:
-            break
+        keep, _ = eliminate(f, Y, cand, quantity, wk, n_modes=nm, shape_idx=shape_idx,
+                            drive=drive)
+        lam = _refine_eliminate(f, Y, quantity, cand[keep], n_modes=nm, shape_idx=shape_idx,
+                                drive=drive)
     lam = _deflate(f, Y, quantity, lam, n_modes=None if near else n_modes,
-                   shape_idx=shape_idx, band=band)
+                   shape_idx=shape_idx, band=band, drive=drive)
     fr = np.abs(lam) / (2 * math.pi)
     z = -lam.real / np.abs(lam)
     ok = (fr >= band[0]) & (fr <= band[1]) & (z > 0) & (z <= MAX_DAMPING)
@@ -263,7 +289,7 @@ def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band):
     return lam[order], report[order]
 
 
-def _deflate(f, Y, quantity, lam, *, n_modes, shape_idx, band, rounds=3):
+def _deflate(f, Y, quantity, lam, *, n_modes, shape_idx, band, drive=None, rounds=3):
     """Look for modes the first selection missed in what the model leaves unexplained.
 
     The residual FRFs (data − LSFD model) go through pLSCF, the stabilisation diagram and the
@@ -282,15 +308,12 @@ def _deflate(f, Y, quantity, lam, *, n_modes, shape_idx, band, rounds=3):
         if new.size == 0:
             break
         cand = np.concatenate([lam, new])
-        wk = noise_weights(f, Y, cand, quantity)
-        ref = refine_poles(f, Y, cand, quantity, frf_weights=wk)
-        ok = (ref.real < 0) & (-ref.real / np.abs(ref) <= MAX_DAMPING)
-        ref = np.where(ok, ref, cand)
-        wk = noise_weights(f, Y, ref, quantity)
-        keep, _ = eliminate(f, Y, ref, quantity, wk, n_modes=n_modes, shape_idx=shape_idx)
-        if not any(k >= lam.size for k in keep):
+        ref = _refine_eliminate(f, Y, quantity, cand, n_modes=n_modes, shape_idx=shape_idx,
+                                drive=drive)
+        old_kept = sum(any(abs(r - p) < 0.01 * abs(p) for r in ref) for p in lam)
+        if ref.size <= old_kept:
             break
-        lam = ref[keep]
+        lam = ref
         if n_modes is not None and lam.size >= n_modes:
             break
     return lam
@@ -375,7 +398,8 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
                                             auto_order=max_order_opt is None)
     shape_idx = _shape_index(n_out, n_in, acc.outputs, acc.inputs)
     lam, report = _select(f, Y, "accelerance", clusters, n_modes=n_modes, near=near,
-                          shape_idx=shape_idx, band=inner)
+                          shape_idx=shape_idx, band=inner,
+                          drive=_drive_weights(acc.outputs, acc.inputs))
     if lam.size == 0:
         raise FitError(f"no stable mode found in the band {b[0]:.4g}-{b[1]:.4g} Hz",
                        hint="check the band and the data, or give --near")

@@ -44,7 +44,8 @@ def _shape_mpc(res: np.ndarray, shape_idx) -> float:
 
 
 def eliminate(frequency_hz, Y, poles, quantity, frf_weights, *, n_modes=None, f_min=25.0,
-              snr_min=3.0, min_mpc=0.7, shape_idx=None, protect=()):
+              snr_min=3.0, min_mpc=0.7, shape_idx=None, protect=(), drive=None,
+              max_complexity=0.3):
     """Backward elimination of candidate poles.
 
     Parameters
@@ -63,6 +64,13 @@ def eliminate(frequency_hz, Y, poles, quantity, frf_weights, *, n_modes=None, f_
         FRF indices forming the shape for MPC (one reference); all FRFs by default.
     protect : iterable of int
         Candidates never removed for low significance (still counted for ``n_modes``).
+    drive : ndarray, shape (n_frf,), optional
+        Weights whose combination of the FRFs is the driving-point FRF: a pole whose
+        driving-point residue has the wrong sign (negative modal mass, impossible for a real
+        mode), or whose phase there is off by more than ``max_complexity`` (|Im φ_e²|/|φ_e²|,
+        0.3 ≈ 17°), is dropped like one of low MPC.
+    max_complexity : float
+        See ``drive``.
 
     Returns
     -------
@@ -100,7 +108,14 @@ def eliminate(frequency_hz, Y, poles, quantity, frf_weights, *, n_modes=None, f_
             snr = float(contrib.max() / np.sqrt(2 * s2))
             res_unw = full.residues[j] / frf_weights
             stats[i] = {"F": float(F), "snr": snr, "mpc": _shape_mpc(res_unw, shape_idx)}
-        # 1. low MPC first
+            if drive is not None:
+                phi_e2 = 2j * lam[i].imag * complex(drive @ res_unw)
+                cplx = abs(phi_e2.imag) / abs(phi_e2) if phi_e2 != 0 else 1.0
+                stats[i]["complexity"] = cplx
+                if not phi_e2.real > 0 or cplx > max_complexity:
+                    # wrong sign or far off phase at the driving point: not a physical mode
+                    stats[i]["mpc"] = min(stats[i]["mpc"], -cplx)
+        # 1. low MPC (or wrong driving-point sign) first
         bad = [i for i in keep if stats[i]["mpc"] < min_mpc and i not in protect]
         if bad:
             keep.remove(min(bad, key=lambda i: stats[i]["mpc"]))
