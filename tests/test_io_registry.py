@@ -37,7 +37,7 @@ def check(excinfo, path, *words):
 
 
 def test_table():
-    assert set(FORMATS) == {"hdf5", "csv"}
+    assert set(FORMATS) == {"hdf5", "csv", "uff", "tdms"}
     assert ".h5" in FORMATS["hdf5"].suffixes and ".csv" in FORMATS["csv"].suffixes
     assert FORMATS["csv"].read_frf is None
 

@@ -7,7 +7,7 @@ unknown suffix is read as the format its content shows; otherwise it is an error
 known formats. Writers choose the format by suffix only.
 
 >>> sorted(FORMATS)
-['csv', 'hdf5']
+['csv', 'hdf5', 'tdms', 'uff']
 
 h5py is imported only inside the functions that read or write HDF5.
 """
@@ -21,6 +21,8 @@ from ..capture import Capture
 from ..errors import InputError
 from . import csv as _csv
 from . import hdf5 as _hdf5
+from . import tdms as _tdms
+from . import uff as _uff
 from ._util import reading
 
 __all__ = ["FORMATS", "Format", "register_format", "read_capture", "write_capture",
@@ -71,6 +73,9 @@ register_format(Format("hdf5", _hdf5.SUFFIXES, _hdf5.sniff, True, _hdf5.read_cap
                        _hdf5.write_capture, _hdf5.read_frf, _hdf5.write_frf, _hdf5.file_kind))
 register_format(Format("csv", _csv.SUFFIXES, _csv.sniff, False, _csv.read_capture,
                        _csv.write_capture))
+register_format(Format("uff", _uff.SUFFIXES, _uff.sniff, True, _uff.read_capture,
+                       _uff.write_capture, _uff.read_frf, _uff.write_frf, _uff.file_kind))
+register_format(Format("tdms", _tdms.SUFFIXES, _tdms.sniff, True, _tdms.read_capture))
 
 
 def _known(need: str | None = None) -> str:
