@@ -66,6 +66,12 @@ def describe(path, **opts) -> dict:
     from .io import file_kind, read_capture, read_frf
 
     path = Path(path)
+    from .io import detect_format
+
+    if detect_format(path).name == "uff":  # datasets, function types, channels (io/uff.py)
+        from .io.uff import describe as describe_uff
+
+        return describe_uff(path)
     if file_kind(path) == "frf":
         out = {"file": str(path)}
         out.update(_frf_summary(read_frf(path)))
