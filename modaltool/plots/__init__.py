@@ -1,0 +1,20 @@
+"""Figures of modaltool (matplotlib, Agg canvas, imported only inside the functions).
+
+Every ``plot_*`` function returns a :class:`matplotlib.figure.Figure`;
+:func:`save_figure` writes one as PNG, SVG or PDF by its suffix, atomically.
+
+- :mod:`.measure`: :func:`plot_hits`, :func:`plot_frf`
+- :mod:`.fit`: :func:`plot_fit`, :func:`plot_stabilisation`
+- :mod:`.design`: :func:`plot_shaper`, :func:`plot_tmd`, :func:`plot_lobes`
+- :mod:`.files`: the file-level calls of ``modaltool plot`` and ``fit --plot``
+"""
+from __future__ import annotations
+
+from ._style import OKABE_ITO, PALETTE, figure_bytes, parse_size, save_figure
+from .design import plot_lobes, plot_shaper, plot_tmd, shaper_design_from_dict
+from .fit import cmif, plot_fit, plot_stabilisation
+from .measure import plot_frf, plot_hits
+
+__all__ = ["plot_hits", "plot_frf", "plot_fit", "plot_stabilisation", "plot_shaper", "plot_tmd",
+           "plot_lobes", "save_figure", "figure_bytes", "parse_size", "cmif",
+           "shaper_design_from_dict", "PALETTE", "OKABE_ITO"]

@@ -1,0 +1,319 @@
+"""Figures of the fit: measured against synthesized FRFs, and the stabilisation diagram.
+
+Every function returns a :class:`matplotlib.figure.Figure`; matplotlib is imported inside them.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import InputError
+from ._style import (GREY, OKABE_ITO, PALETTE, choose_xscale, db, frf_unit_label, mode_tag,
+                     new_figure, styled, wrap_phase_deg)
+
+__all__ = ["plot_fit", "plot_stabilisation", "STATUS_STYLE", "cmif"]
+
+#: stabilisation status -> (label, marker, colour, size, filled)
+STATUS_STYLE = {
+    "s": ("stable: f, ζ and MAC", "o", OKABE_ITO["green"], 22, True),
+    "v": ("stable f and MAC", "^", OKABE_ITO["blue"], 18, False),
+    "d": ("stable f and ζ", "s", OKABE_ITO["orange"], 16, False),
+    "f": ("stable f", "+", OKABE_ITO["purple"], 20, True),
+    "o": ("new / not stable", ".", GREY, 14, True),
+    "u": ("unstable or ζ > limit", "x", OKABE_ITO["vermillion"], 14, True),
+}
+
+
+def _axis_fraction(f, lo, hi, scale):
+    if scale == "log":
+        return (math.log10(f) - math.log10(lo)) / (math.log10(hi) - math.log10(lo))
+    return (f - lo) / (hi - lo)
+
+
+def _tag_modes(ax, freqs, lo, hi, scale, color=GREY, numbers=None):
+    """Dotted lines at the mode frequencies and their numbers at the top, staggered so that
+    neighbouring numbers do not overlap."""
+    last, level = -1.0, 0
+    for k, fr in enumerate(freqs):
+        if not lo <= fr <= hi:
+            continue
+        ax.axvline(fr, color=color, ls=":", lw=0.9, zorder=1)
+        x = _axis_fraction(fr, lo, hi, scale)
+        level = (level + 1) % 3 if x - last < 0.03 else 0
+        last = x
+        num = numbers[k] if numbers is not None else k + 1
+        ax.text(fr, 0.985 - 0.075 * level, str(num), transform=ax.get_xaxis_transform(),
+                ha="center", va="top", fontsize=8, fontweight="bold", color=OKABE_ITO["black"],
+                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": color, "lw": 0.6})
+
+
+def _mode_handles(modes):
+    from matplotlib.lines import Line2D
+
+    out = []
+    for k, m in enumerate(modes, 1):
+        fr = f"{m.frequency_hz:.4f}" if m.frequency_hz < 1000 else f"{m.frequency_hz:.6g}"
+        lab = f"{fr} Hz, ζ {100 * m.damping_ratio:.2f} %"
+        out.append(Line2D([], [], ls="none", marker=mode_tag(k), markersize=7,
+                          color=OKABE_ITO["black"], label=lab))
+    return out
+
+
+@styled
+def plot_fit(model, frf, *, channels=None, xscale: str = "auto", band=None, phase: bool = True,
+             residuals: bool = True, title: str | None = None, size=None, max_cols: int = 3):
+    """Measured and synthesized FRFs per channel, the modes marked and labelled (f, ζ).
+
+    Parameters
+    ----------
+    model : ModalModel
+    frf : FRFSet
+        The measured FRFs; channels are matched to the model's by name.
+    channels : sequence of str, optional
+        Output channels to draw.
+    xscale : {"auto", "log", "linear"}
+    band : (float, float), optional
+        Frequency range drawn, Hz; default the model's band (else the FRF's range).
+    phase : bool
+        Draw the phase under the magnitude.
+    residuals : bool
+        Synthesize with the model's lower and upper residuals.
+    title : str, optional
+    size : (float, float), optional
+    max_cols : int
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Per channel a magnitude axis (and a phase axis), lines ``measured`` and ``synthesized``.
+    """
+    from ..frf import FRFSet
+    from ..modal import ModalModel, synthesize
+
+    if not isinstance(model, ModalModel):
+        raise InputError(f"plot_fit needs a ModalModel, got {type(model).__name__}")
+    if not isinstance(frf, FRFSet):
+        raise InputError(f"plot_fit needs the measured FRFSet, got {type(frf).__name__}")
+    f = frf.frequency
+    if band is None:
+        band = model.band or (float(f[0]), float(f[-1]))
+    lo, hi = max(float(band[0]), float(f[0])), min(float(band[1]), float(f[-1]))
+    if not hi > lo:
+        raise InputError(f"band {band[0]:g}-{band[1]:g} Hz does not overlap the FRFs "
+                         f"({f[0]:g}-{f[-1]:g} Hz)")
+    sel = (f >= lo) & (f <= hi)
+    f = f[sel]
+    S = synthesize(model, f, form=frf.quantity, residuals=residuals)
+    m_out = [c.name for c in model.outputs]
+    m_in = [c.name for c in model.inputs]
+    pairs = []
+    for o, oc in enumerate(frf.outputs):
+        if channels and oc.name not in channels:
+            continue
+        for i, ic in enumerate(frf.inputs):
+            if oc.name in m_out and ic.name in m_in:
+                pairs.append((o, i, m_out.index(oc.name), m_in.index(ic.name)))
+    if channels:
+        missing = [c for c in channels if c not in [frf.outputs[p[0]].name for p in pairs]]
+        if missing:
+            raise InputError(f"no channel {missing[0]!r} in both the model and the FRFs")
+    if not pairs:
+        raise InputError("the model and the FRFs share no channel",
+                         hint="give the FRFs the model was fitted to")
+    scale = choose_xscale(lo, hi, xscale)
+    unit = frf_unit_label(frf.quantity)
+    ncols = min(len(pairs), max(1, int(max_cols)))
+    groups = -(-len(pairs) // ncols)
+    rows_per = 2 if phase else 1
+    fig = new_figure(size or (3.7 * ncols + 0.6, (3.6 if phase else 2.6) * groups + 1.0))
+    gs = fig.add_gridspec(rows_per * groups, ncols,
+                          height_ratios=([3.0, 1.2] if phase else [1.0]) * groups)
+    freqs = [m.frequency_hz for m in model.modes]
+    first = None
+    for p, (o, i, mo, mi) in enumerate(pairs):
+        g, c = divmod(p, ncols)
+        ax = fig.add_subplot(gs[g * rows_per, c], sharex=first)
+        first = first or ax
+        Y, Hs = frf.H[o, i, sel], S[mo, mi]
+        ax.plot(f, db(Y), color=PALETTE[0], label="measured")
+        ax.plot(f, db(Hs), color=OKABE_ITO["vermillion"], ls="--", label="synthesized")
+        err = float(np.sqrt(np.sum(np.abs(Y - Hs) ** 2) / max(np.sum(np.abs(Y) ** 2), 1e-300)))
+        ax.set_title(f"{frf.outputs[o].name} / {frf.inputs[i].name}  (fit error {100 * err:.2g} %)")
+        ax.set_ylabel(f"|H| (dB re 1 {unit})")
+        axes = [ax]
+        if phase:
+            ax.tick_params(labelbottom=False)
+            ap = fig.add_subplot(gs[g * rows_per + 1, c], sharex=first)
+            ap.plot(f, wrap_phase_deg(Y), color=PALETTE[0], lw=0.9)
+            ap.plot(f, wrap_phase_deg(Hs), color=OKABE_ITO["vermillion"], ls="--", lw=0.9)
+            ap.set_ylabel("Phase (°)")
+            ap.set_ylim(-190, 190)
+            ap.set_yticks([-180, -90, 0, 90, 180])
+            axes.append(ap)
+        axes[-1].set_xlabel("Frequency (Hz)")
+        # y range from the data, so that a deep antiresonance does not squash the peaks
+        both = np.concatenate([db(Y), db(Hs)])
+        top = float(np.max(both))
+        bottom = max(float(np.min(db(Y))), top - 90.0)
+        ax.set_ylim(bottom - 5, top + 0.18 * (top - bottom) + 8)
+        first.set_xscale(scale)
+        first.set_xlim(lo, hi)
+        _tag_modes(ax, freqs, lo, hi, scale)
+        if phase:
+            for fr in freqs:
+                ap.axvline(fr, color=GREY, ls=":", lw=0.9, zorder=1)
+    handles, labs = first.get_legend_handles_labels()
+    mh = _mode_handles(model.modes)
+    fig.legend(handles + mh, labs + [h.get_label() for h in mh], loc="outside lower center",
+               ncols=min(-(-(len(mh) + 2) // 2), 6))
+    fig.suptitle(title or f"Measured vs synthesized FRF, {len(model.modes)} modes "
+                 f"({model.method}, {lo:.3g}-{hi:.3g} Hz)")
+    return fig
+
+
+def cmif(H) -> np.ndarray:
+    """Complex mode indicator function: singular values of ``H[:, :, f]`` at every line,
+    shape ``(min(n_out, n_in), n_f)``, largest first."""
+    H = np.asarray(H, complex)
+    return np.linalg.svd(np.moveaxis(H, -1, 0), compute_uv=False).T
+
+
+def _stab_dict(model):
+    from ..modal import ModalModel
+
+    if isinstance(model, ModalModel):
+        stab = (model.meta or {}).get("stabilisation")
+    else:
+        stab = model
+    need = ("order", "frequency_hz", "damping_ratio", "status")
+    if not isinstance(stab, dict) or any(k not in stab for k in need):
+        raise InputError("the model holds no stabilisation diagram",
+                         hint="fit the data with modaltool fit (the report keeps the diagram)")
+    n = len(stab["order"])
+    if any(len(stab[k]) != n for k in need):
+        raise InputError("the stabilisation diagram's lists differ in length (fix the report)")
+    return stab
+
+
+@styled
+def plot_stabilisation(model, frf=None, *, background: str = "cmif", xscale: str = "auto",
+                       band=None, title: str | None = None, size=None):
+    """Stabilisation diagram: poles per model order by stability status, the selected clusters
+    highlighted, the CMIF (or the sum) of the FRFs behind on a second y axis.
+
+    Parameters
+    ----------
+    model : ModalModel or dict
+        A fitted model (``meta["stabilisation"]``) or that dict itself.
+    frf : FRFSet, optional
+        The FRFs behind the diagram (drawn as accelerance, the form the fit uses).
+    background : {"cmif", "sum"}
+        Singular values of H at each line, or the sum of |H| over all FRFs.
+    xscale : {"auto", "log", "linear"}
+    band : (float, float), optional
+        Frequency range, Hz (default the diagram's band).
+    title : str, optional
+    size : (float, float), optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``fig.axes[0]`` the diagram (one scatter per status present), ``fig.axes[1]`` the
+        background axis when ``frf`` is given.
+    """
+    from matplotlib.lines import Line2D
+
+    if background not in ("cmif", "sum"):
+        raise InputError(f"`background` must be cmif or sum, got {background!r}")
+    stab = _stab_dict(model)
+    order = np.asarray(stab["order"], float)
+    freq = np.asarray(stab["frequency_hz"], float)
+    status = np.asarray(stab["status"], dtype=object)
+    b = band or stab.get("band_hz") or ((float(freq.min()), float(freq.max())) if freq.size
+                                        else (1.0, 100.0))
+    lo, hi = float(b[0]), float(b[1])
+    scale = choose_xscale(lo, hi, xscale)
+    fig = new_figure(size or (10.0, 5.6))
+    ax = fig.add_subplot(1, 1, 1)
+    for st, (lab, marker, col, s, filled) in STATUS_STYLE.items():
+        k = status == st
+        if not np.any(k):
+            continue
+        kw = {"color": col} if filled or marker in "+x." else {"facecolors": "none",
+                                                              "edgecolors": col}
+        ax.scatter(freq[k], order[k], s=s, marker=marker, linewidths=0.9, label=lab,
+                   zorder=3, **kw)
+    selected = [float(x) for x in stab.get("selected_hz", [])]
+    clusters = stab.get("clusters", [])
+    ring_sel = ring_other = False
+    for cl in clusters:
+        fc = float(cl["frequency_hz"])
+        is_sel = any(abs(fc - s) <= 0.02 * s for s in selected)
+        pts = []
+        tol = max(0.01, 0.5 * float(cl.get("damping_ratio", 0.0))) * fc
+        for n in cl.get("orders", []):
+            k = np.flatnonzero((order == n) & (status == "s") & (np.abs(freq - fc) <= tol))
+            if k.size:
+                j = k[np.argmin(np.abs(freq[k] - fc))]
+                pts.append((freq[j], order[j]))
+        if pts:
+            xs, ys = zip(*pts)
+            ax.scatter(xs, ys, s=70, facecolors="none",
+                       edgecolors=OKABE_ITO["black"] if is_sel else GREY,
+                       linewidths=1.1 if is_sel else 0.8, zorder=4)
+            ring_sel |= is_sel
+            ring_other |= not is_sel
+    ax.set_xscale(scale)
+    ax.set_xlim(lo, hi)
+    orders = stab.get("orders") or sorted(set(order.tolist())) or [0]
+    ax.set_ylim(0, max(orders) * 1.08 + 2)
+    _tag_modes(ax, selected, lo, hi, scale, color=OKABE_ITO["black"])
+    ax.set_xlabel("Frequency (Hz)")
+    ax.set_ylabel("Model order (–)")
+    handles, labels = ax.get_legend_handles_labels()
+    if ring_sel:
+        handles.append(Line2D([], [], ls="none", marker="o", mfc="none", ms=8,
+                              mec=OKABE_ITO["black"]))
+        labels.append("cluster, selected mode")
+    if ring_other:
+        handles.append(Line2D([], [], ls="none", marker="o", mfc="none", ms=8, mec=GREY))
+        labels.append("cluster, not selected")
+    if frf is not None:
+        acc = frf.to("accelerance")
+        fs = acc.frequency
+        sel = (fs >= lo) & (fs <= hi) & (fs > 0)
+        ax2 = ax.twinx()
+        ax2.grid(False)
+        ax2.spines["right"].set_visible(True)
+        unit = frf_unit_label("accelerance")
+        if background == "cmif":
+            sv = cmif(acc.H[..., sel])
+            for k, row in enumerate(sv):
+                ax2.plot(fs[sel], db(row), color="#a6a6a6" if k == 0 else LIGHT_GREY, lw=1.0,
+                         zorder=1)
+            ax2.set_ylabel(f"CMIF (dB re 1 {unit})")
+            handles.append(Line2D([], [], color="#a6a6a6"))
+            labels.append("CMIF of the FRFs")
+        else:
+            ssum = np.sum(np.abs(acc.H[..., sel]).reshape(-1, int(sel.sum())), axis=0)
+            ax2.plot(fs[sel], db(ssum), color="#a6a6a6", lw=1.0, zorder=1)
+            ax2.set_ylabel(f"Σ|H| (dB re 1 {unit})")
+            handles.append(Line2D([], [], color="#a6a6a6"))
+            labels.append("sum of |H|")
+        lo2, hi2 = ax2.get_ylim()
+        ax2.set_ylim(lo2, hi2 + 0.2 * (hi2 - lo2))  # peaks clear of the mode numbers
+        # the poles in front of the curve
+        ax.set_zorder(ax2.get_zorder() + 1)
+        ax.patch.set_visible(False)
+    crit = stab.get("criteria") or {}
+    if crit:
+        ax.set_title(f"Criteria: Δf < {100 * crit.get('frequency', 0):.3g} %, "
+                     f"Δζ < {100 * crit.get('damping', 0):.3g} %, MAC > {crit.get('mac', 0):.3g}",
+                     fontsize=8.5, color=GREY, loc="left")
+    fig.legend(handles, labels, loc="outside right upper")
+    fig.suptitle(title or f"Stabilisation diagram, {len(selected)} modes selected")
+    return fig
+
+
+LIGHT_GREY = "#cfcfcf"
