@@ -236,6 +236,11 @@ def info(files, as_json, **opts):
         if as_json:
             echo_json(d)
             continue
+        if d["kind"] == "uff":  # a Universal File: its datasets (io/uff.py)
+            from .io.uff import describe_lines
+
+            click.echo("\n".join(describe_lines(d)))
+            continue
         if d["kind"] == "frf":
             click.echo(f"{d['file']}: FRF set, {d['estimator']} {d['quantity']} [{d['unit']}] "
                        f"over {d['n_averages']} averages")
@@ -1058,6 +1063,36 @@ def record(report, out, data, shapers, vtol, tmd_mass, tmd_mass_ratio, title, as
     else:
         click.echo(f"wrote {out}: {info['n_modes']} modes, {len(info['figures'])} figures"
                    + (f", designs: {', '.join(info['designs'])}" if info["designs"] else ""))
+
+
+# ---- convert (interop helper) -----------------------------------------------------------------
+
+
+@main.command("convert")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False),
+              help="File to write; the format by its suffix: .h5, .csv, .uff/.unv, .yaml.")
+@click.option("--binary", is_flag=True,
+              help="UFF 58 output as binary 58b records (exact doubles) instead of ASCII.")
+@layout_options
+@json_option
+@handle_errors
+def convert_cmd(file, out, binary, as_json, **layout):
+    """Convert FILE to the format of OUT's suffix.
+
+    \b
+    capture CSV <-> HDF5 <-> UFF 58 time data (and TDMS ->)
+    FRF set HDF5 <-> UFF 58 (FRF + coherence)
+    report (.yaml) -> UFF 55 mode shapes, and UFF 55 -> report
+    For UFF 58 time data without a force record, --force NODE:DIR names the hammer.
+    """
+    from .convert import convert
+
+    d = convert(file, out, binary=binary, **layout)
+    if as_json:
+        echo_json(d)
+    else:
+        click.echo(f"wrote {d['output']}: {d['summary']}")
 
 
 def run():  # pragma: no cover - console entry helper

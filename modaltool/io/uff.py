@@ -50,7 +50,7 @@ from ..errors import InputError
 from ..units import QUANTITIES, parse_unit
 from ._util import check_fs_option, one_line, reading
 
-__all__ = ["SUFFIXES", "sniff", "file_kind", "read_frf", "write_frf", "read_capture",
+__all__ = ["SUFFIXES", "sniff", "file_kind", "content_kind", "read_frf", "write_frf", "read_capture",
            "write_capture", "read_modes", "write_modes", "describe", "describe_lines",
            "FUNCTION_TYPES"]
 
@@ -467,6 +467,19 @@ def file_kind(path) -> str:
             return "frf"
         if _records(sets, 1):
             return "capture"
+        raise _nothing_usable(sets, "frf")
+
+
+def content_kind(path) -> str:
+    """``"frf"``, ``"capture"`` or ``"modes"`` (UFF 55 only): what the file is read as."""
+    with reading(path, "the UFF file"):
+        sets = _load(path, header_only=True)
+        if _records(sets, 4):
+            return "frf"
+        if _records(sets, 1):
+            return "capture"
+        if any(d["type"] == 55 for d in sets):
+            return "modes"
         raise _nothing_usable(sets, "frf")
 
 
