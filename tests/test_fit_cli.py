@@ -140,6 +140,19 @@ class TestFitCapture:
             assert mac(g.shape, t.shape) > 0.99
             assert 0 < g.frequency_std_hz < 0.01 * t.frequency_hz
 
+    def test_close_pair_light_damping_and_low_mode(self):
+        modes = [Mode(4.5, 0.03, shape=[0.3, 0.1, 0.05]), Mode(30.0, 0.005, shape=[0.3, 0.1, 0.05]),
+                 Mode(30.6, 0.006, shape=[0.1, -0.25, 0.15]), Mode(62.0, 0.02, shape=[0.2, 0.1, 0.2])]
+        true = ModalModel(modes, triax_outputs(), hammer())
+        fit = fit_capture(simulate(true, noise_force=0.05, noise_response=0.004, seed=9),
+                          jackknife=False)
+        assert len(fit.modes) == 4
+        for g, t in zip(fit.modes, true.modes):
+            assert g.frequency_hz == pytest.approx(t.frequency_hz, rel=0.002)
+            assert g.damping_ratio == pytest.approx(t.damping_ratio, rel=0.05)
+            assert g.modal_mass_kg == pytest.approx(1 / t.shape[0].real ** 2, rel=0.05)
+            assert mac(g.shape, t.shape) > 0.99
+
     def test_oblique_hammer_capture(self):
         e = (1.0, 0.6, 0.3)
         ins = (Channel("", "tcp", e, "force"),)
