@@ -14,11 +14,11 @@ from ..capture import Capture, Channel
 from ..errors import InputError
 from ..units import QUANTITIES
 from ._util import agree_rate, check_fs_option, reading
-from .uff import (DATASETS, FUNCTION_TYPES, _AXES, _QUANTITY_SPEC, _canonical_int, _dir_code,
-                  _dir_vector, _dof_key, _dof_text, _ent, _float, _header_sets, _id_line,
-                  _label, _load, _named_dofs, _node_numbers, _nothing_usable, _ours, _point_of,
-                  _q, _quantity_factor, _record, _records, _spec_name, _tokens, _unit_factors,
-                  _units_text, _write, _channel)
+from ._uff_frf import _ent, _header_sets, _record, _write
+from .uff import (DATASETS, FUNCTION_TYPES, _AXES, _QUANTITY_SPEC, _canonical_int, _channel,
+                  _dir_code, _dir_vector, _dof_key, _dof_text, _float, _id_line, _label, _load,
+                  _named_dofs, _node_numbers, _nothing_usable, _ours, _point_of, _q,
+                  _quantity_factor, _records, _tokens, _unit_factors, _units_text)
 
 __all__ = ["read_capture", "write_capture", "read_modes", "write_modes", "describe",
            "describe_lines"]
@@ -40,12 +40,12 @@ def _spec_matches(spec: str, d: dict, name: str | None) -> bool:
     return int(m.group(1)) == int(d["rsp_node"]) and sign * code == int(d["rsp_dir"])
 
 
-def _time_groups(recs) -> tuple:
+def _time_groups(recs, factors) -> tuple:
     """Records grouped by channel, in order of appearance: (keys, {key: [records]}, labels)."""
     keys, groups, labels = [], {}, {}
     for d in recs:
         names = _named_dofs(d)
-        key = (_dof_key(d, "rsp"), names[0] if names else None)
+        key = (_dof_key(d, "rsp"), names[0] if names else None, _is_force(d, factors))
         if key not in groups:
             keys.append(key)
             groups[key] = []
@@ -135,7 +135,7 @@ def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
         if not recs:
             raise _nothing_usable(sets, "capture")
         factors = _unit_factors(sets)
-        keys, groups, labels = _time_groups(recs)
+        keys, groups, labels = _time_groups(recs, factors)
         listing = ", ".join(labels[k] for k in keys)
         if force is not None:
             fkeys = [k for k in keys if _spec_matches(force, groups[k][0], k[1])]
