@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import sys
 import warnings
 
@@ -266,51 +267,103 @@ def info(files, as_json, **opts):
         click.get_current_context().exit(worst)
 
 
+def jobs_option(func):
+    """``--jobs N``: worker processes for many files."""
+    return click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+                        help="Worker processes when several files are given.")(func)
+
+
+def run_files(func, files, *, jobs: int, as_json: bool, status, summary_header, summary_row,
+              **kwargs) -> None:
+    """Run ``func(file, **kwargs)`` over many files (modaltool.batch.run_many) and report.
+
+    Per file: its warnings (``Warning: <file>: ...``), then an error line or ``status(value)``
+    (one line), or with ``--json`` one JSON object per line. With several files, a summary
+    table closes the run. One bad file never stops the rest; the exit status is the worst.
+    """
+    from .batch import run_many
+
+    worst, rows = 0, []
+    for o in run_many(func, files, jobs=jobs, progress=not as_json, **kwargs):
+        for w in o.warnings:
+            click.echo(f"Warning: {o.item}: {w}", err=True)
+        if o.error is not None:
+            click.echo(f"Error: {o.error.message}", err=True)
+            worst = max(worst, o.exit_status)
+            rows.append(summary_row(o.item, None, o.error))
+            if as_json:
+                click.echo(json.dumps({"file": str(o.item), "status": "error",
+                                       "exit_status": o.exit_status, "error": o.error.message},
+                                      allow_nan=False))
+            continue
+        rows.append(summary_row(o.item, o.value, None))
+        if as_json:
+            click.echo(json.dumps(dict(o.value, status="ok"), allow_nan=False))
+        else:
+            click.echo(status(o.value))
+    if len(files) > 1 and not as_json:
+        click.echo("")
+        click.echo(_table(rows, summary_header))
+    if worst:
+        click.get_current_context().exit(worst)
+
+
+def _frf_status(d) -> str:
+    lines = [f"{d['file']}: wrote {d['output']}: {len(d['outputs'])} outputs x {len(d['inputs'])} "
+             f"input, {d['n_lines']} lines {d['band_hz'][0]:.4g}-{d['band_hz'][1]:.4g} Hz, "
+             f"{d['estimator']} {d['quantity']} over {d['n_averages']} hits"]
+    band = d.get("excited_band_hz")
+    if band:
+        lines.append(f"  excited band {band[0]:.4g}-{band[1]:.4g} Hz, min coherence there "
+                     f"{d['min_coherence_in_band']:.3f}")
+    if d.get("exponential_tau_s"):
+        lines.append(f"  exponential window tau {d['exponential_tau_s']:.4g} s "
+                     "(the fit removes its damping)")
+    return "\n".join(lines)
+
+
+def _frf_row(path, d, err):
+    if err is not None:
+        return [path, "-", "-", "-", f"error (exit {err.exit_status})"]
+    coh = d.get("min_coherence_in_band")
+    return [path, d["n_averages"], len(d["hits_rejected"] or []),
+            "-" if coh is None else f"{coh:.3f}", "ok"]
+
+
 @main.command()
-@click.argument("file", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False),
-              help="FRF file to write (.h5).")
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out", type=click.Path(dir_okay=False),
+              help="FRF file to write (.h5, .uff); one input file.")
+@click.option("--out-dir", type=click.Path(file_okay=False),
+              help="Folder for the FRF files, one <stem>.frf.h5 per input.")
 @click.option("--form", type=click.Choice(["accelerance", "mobility", "receptance"]),
               default="accelerance", show_default=True, help="FRF form to store.")
 @frf_options
 @trigger_options
 @layout_options
+@jobs_option
 @json_option
 @handle_errors
-def frf(file, out, form, estimator, exp_window, force_window, keep_all, as_json, **opts):
-    """FRFs and coherence of a capture, averaged over its usable hits, written to OUT."""
-    from .pipeline import frf_from_file, save_frf
-    from .atomic import check_output_path
+def frf(files, out, out_dir, form, estimator, exp_window, force_window, keep_all, jobs, as_json,
+        **opts):
+    """FRFs and coherence of captures, averaged over their usable hits.
 
-    check_output_path(out, [file])
-    res = frf_from_file(file, estimator=estimator, exp_window=_exp_window(exp_window),
-                        force_window=force_window, keep_all=keep_all, form=form, **opts)
-    save_frf(res, out, [file])
-    band = res.meta.get("excited_band_hz")
-    summary = {"file": str(file), "output": str(out), "estimator": res.estimator,
-               "quantity": res.quantity, "n_averages": res.n_averages,
-               "hits_used": res.meta.get("hits_used"), "hits_rejected": res.meta.get("hits_rejected"),
-               "n_lines": int(res.frequency.size),
-               "band_hz": [float(res.frequency[0]), float(res.frequency[-1])],
-               "excited_band_hz": band,
-               "exponential_tau_s": next((p.get("exponential_tau_s") for p in res.processing
-                                          if p.get("step") == "window"), None),
-               "outputs": [c.name for c in res.outputs], "inputs": [c.name for c in res.inputs]}
-    if band:
-        sel = (res.frequency >= band[0]) & (res.frequency <= band[1])
-        summary["min_coherence_in_band"] = float(res.coherence[..., sel].min())
-    if as_json:
-        echo_json(summary)
-        return
-    click.echo(f"wrote {out}: {res.n_out} outputs x {res.n_in} input, {res.frequency.size} lines "
-               f"{res.frequency[0]:.4g}-{res.frequency[-1]:.4g} Hz, {res.estimator} {res.quantity} "
-               f"over {res.n_averages} hits")
-    if band:
-        click.echo(f"  excited band {band[0]:.4g}-{band[1]:.4g} Hz, min coherence there "
-                   f"{summary['min_coherence_in_band']:.3f}")
-    if summary["exponential_tau_s"]:
-        click.echo(f"  exponential window tau {summary['exponential_tau_s']:.4g} s "
-                   "(the fit removes its damping)")
+    One file: -o OUT. Several: --out-dir DIR (one <stem>.frf.h5 each), a status line per file
+    and a summary table; one bad file does not stop the others, the exit status is the worst.
+    """
+    from .pipeline import frf_job
+
+    if bool(out) == bool(out_dir):
+        raise click.UsageError("give -o FILE (one input) or --out-dir DIR")
+    if out and len(files) > 1:
+        raise click.UsageError("-o takes one input file; use --out-dir for several")
+    if out_dir and not os.path.isdir(out_dir):
+        raise click.UsageError(f"--out-dir {out_dir}: folder does not exist")
+    run_files(frf_job, files, jobs=jobs, as_json=as_json, status=_frf_status,
+              summary_header=["file", "hits used", "rejected", "min coherence", "status"],
+              summary_row=_frf_row, out=out, out_dir=out_dir, inputs=list(files),
+              estimator=estimator, exp_window=_exp_window(exp_window), force_window=force_window,
+              keep_all=keep_all, form=form, **opts)
 
 
 @main.command()

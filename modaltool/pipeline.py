@@ -14,7 +14,7 @@ from .atomic import atomic_output, check_output_path
 from .errors import InputError, ModaltoolError
 
 __all__ = ["describe", "frf_from_file", "save_frf", "save_capture", "simulate_file",
-           "file_sha256", "READ_OPTIONS"]
+           "file_sha256", "frf_job", "output_for", "READ_OPTIONS"]
 
 #: options of read_capture that the commands pass through
 READ_OPTIONS = ("force", "response", "fs", "fs_attr", "force_column")
@@ -182,3 +182,54 @@ def simulate_file(model_path, out, **opts):
         raise exc.with_file(model_path)
     save_capture(cap, out, [model_path])
     return cap
+
+
+def output_for(path, out=None, out_dir=None, suffix: str = ".frf.h5"):
+    """Where the result of ``path`` goes: ``out``, or ``out_dir/<stem><suffix>``, or None."""
+    if out:
+        return Path(out)
+    if out_dir:
+        return Path(out_dir) / (Path(path).stem + suffix)
+    return None
+
+
+def frf_job(path, *, out=None, out_dir=None, inputs=(), **opts) -> dict:
+    """``modaltool frf`` for one file: estimate the FRFs, write them, return a summary.
+
+    Parameters
+    ----------
+    path : path-like
+        Capture (or FRF) file.
+    out, out_dir : path-like, optional
+        The output file, or the folder for ``<stem>.frf.h5``.
+    inputs : sequence of path-like
+        Every input of the run: no output may overwrite one.
+    **opts
+        Options of :func:`frf_from_file`.
+
+    Returns
+    -------
+    dict
+        JSON-able summary (file, output, estimator, averages, hits used and rejected, lines,
+        excited band, minimum coherence in it, exponential-window τ, channels).
+    """
+    target = output_for(path, out, out_dir)
+    if target is None:
+        raise InputError("no output given", hint="give -o FILE or --out-dir DIR")
+    check_output_path(target, list(inputs) + [path])
+    res = frf_from_file(path, **opts)
+    save_frf(res, target, list(inputs) + [path])
+    band = res.meta.get("excited_band_hz")
+    summary = {"file": str(path), "output": str(target), "estimator": res.estimator,
+               "quantity": res.quantity, "n_averages": res.n_averages,
+               "hits_used": res.meta.get("hits_used"), "hits_rejected": res.meta.get("hits_rejected"),
+               "n_lines": int(res.frequency.size),
+               "band_hz": [float(res.frequency[0]), float(res.frequency[-1])],
+               "excited_band_hz": band,
+               "exponential_tau_s": next((p.get("exponential_tau_s") for p in res.processing
+                                          if p.get("step") == "window"), None),
+               "outputs": [c.name for c in res.outputs], "inputs": [c.name for c in res.inputs]}
+    if band:
+        sel = (res.frequency >= band[0]) & (res.frequency <= band[1])
+        summary["min_coherence_in_band"] = float(res.coherence[..., sel].min())
+    return summary

@@ -89,7 +89,7 @@ class TestFRF:
         write_capture(simulate(kr16_like(), n_hits=3, double_hit=0), p)
         r = run("frf", p, "-o", tmp_path / "o.h5")
         assert r.exit_code == 0
-        assert "Warning: hit 0 rejected: double hit" in r.stderr
+        assert f"Warning: {p}: hit 0 rejected: double hit" in r.stderr
 
     def test_refuses_to_overwrite_input(self, capture_file):
         before = capture_file.read_bytes()
@@ -100,6 +100,48 @@ class TestFRF:
     def test_bad_exp_window(self, capture_file, tmp_path):
         r = run("frf", capture_file, "-o", tmp_path / "o.h5", "--exp-window", "soon")
         assert r.exit_code == 2 and "--exp-window" in r.output + r.stderr
+
+
+class TestMany:
+    def test_out_dir_summary_and_worst_status(self, tmp_path):
+        good = []
+        for i in range(3):
+            p = tmp_path / f"c{i}.h5"
+            write_capture(simulate(kr16_like(), n_hits=3, seed=i), p)
+            good.append(p)
+        bad = tmp_path / "bad.csv"
+        bad.write_text("")
+        out = tmp_path / "frfs"
+        out.mkdir()
+        r = run("frf", good[0], bad, good[1], good[2], "--out-dir", out)
+        assert r.exit_code == 2
+        assert sorted(p.name for p in out.iterdir()) == ["c0.frf.h5", "c1.frf.h5", "c2.frf.h5"]
+        assert r.stderr.count("Error: ") == 1 and str(bad) in r.stderr
+        table = r.stdout.strip().splitlines()[-5:]
+        assert table[0].split() == ["file", "hits", "used", "rejected", "min", "coherence", "status"]
+        assert "error (exit 2)" in table[2] and all(t.endswith("ok") for t in table[1:2] + table[3:])
+
+    def test_json_lines_and_jobs_identical(self, tmp_path):
+        files = []
+        for i in range(2):
+            p = tmp_path / f"c{i}.h5"
+            write_capture(simulate(kr16_like(), n_hits=3, seed=i), p)
+            files.append(p)
+        for jobs, d in ((1, "one"), (2, "two")):
+            (tmp_path / d).mkdir()
+            r = run("frf", *files, "--out-dir", tmp_path / d, "--jobs", jobs, "--json")
+            assert r.exit_code == 0, r.output
+            rows = [json.loads(line) for line in r.stdout.strip().splitlines()]
+            assert [row["status"] for row in rows] == ["ok", "ok"]
+        for i in range(2):
+            a = read_frf(tmp_path / "one" / f"c{i}.frf.h5")
+            b = read_frf(tmp_path / "two" / f"c{i}.frf.h5")
+            np.testing.assert_array_equal(a.H, b.H)
+
+    def test_output_choice(self, capture_file, tmp_path):
+        assert run("frf", capture_file).exit_code == 2
+        r = run("frf", capture_file, capture_file, "-o", tmp_path / "x.h5")
+        assert r.exit_code == 2 and "-o takes one input" in r.output + r.stderr
 
 
 class TestSimulate:
