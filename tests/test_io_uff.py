@@ -353,3 +353,17 @@ def test_fit_finds_the_modes_from_uff(frfset, tmp_path):
     truth = [m.frequency_hz for m in kr16_like().modes]
     assert len(found) == len(truth)
     assert np.allclose(sorted(found), truth, rtol=2e-3)
+
+
+def test_output_is_deterministic_and_info_describes_it(capture, tmp_path):
+    from modaltool.hits import prepare_hits
+
+    seg, _ = prepare_hits(capture)
+    a, b = tmp_path / "a.uff", tmp_path / "b.uff"
+    uff.write_capture(seg, a)
+    uff.write_capture(seg, b)
+    assert a.read_bytes() == b.read_bytes()  # no date in the header or ID lines
+    r = CliRunner().invoke(main, ["info", str(a)])
+    assert r.exit_code == 0, r.output
+    assert "time (type 1) tcp:+X [N]" in r.output
+    assert "usable: capture: force tcp:+X, 3 response channels, 3 hits" in r.output

@@ -425,7 +425,7 @@ def _describe_58(d: dict) -> dict:
          else int(np.asarray(d["data"]).size),
          "complex": int(d.get("ord_data_type", 2)) in (5, 6)}
     ent = str(d.get("rsp_ent_name", "")).strip()
-    if ent and ent.upper() != "NONE":
+    if ent and ent.upper() != "NONE" and not names:
         e["response_entity"] = ent
     if int(d.get("ref_node", 0)) > 0 or int(d.get("ref_dir", 0)) != 0 or ft not in (1, 9, 2):
         e["reference"] = names[1] if len(names) > 1 else _dof_text(d["ref_node"], d["ref_dir"])
@@ -450,11 +450,13 @@ def _usable(sets) -> list:
                    f"{'s' if n_in != 1 else ''}, {len(coh)} coherence record"
                    f"{'s' if len(coh) != 1 else ''} (modaltool fit FILE)")
     if time:
-        factors = _unit_factors(sets)
-        forces = [d for d in time if _is_force(d, factors)]
+        keys, groups, labels = _time_groups(time, _unit_factors(sets))
+        forces = [k for k in keys if k[2]]
+        hits = len(groups[keys[0]])
         if len(forces) == 1:
-            out.append(f"capture: force {_dof_text(forces[0]['rsp_node'], forces[0]['rsp_dir'])}"
-                       f", {len(time) - 1} other time record(s) (modaltool frf/fit FILE)")
+            out.append(f"capture: force {labels[forces[0]]}, {len(keys) - 1} response "
+                       f"channel{'s' if len(keys) != 2 else ''}, {hits} hit"
+                       f"{'s' if hits != 1 else ''} (modaltool frf/fit FILE)")
         else:
             out.append(f"time data without {'one' if forces else 'an'} excitation force: "
                        "not a capture unless --force NODE:DIR names the hammer record")
@@ -522,7 +524,8 @@ def describe(path, **opts) -> dict:
 def describe_lines(d: dict, limit: int = 24) -> list:
     """Text lines of a :func:`describe` result, for ``modaltool info``."""
     counts = ", ".join(f"{n} x UFF {t}" for t, n in d["counts"].items())
-    lines = [f"{d['file']}: Universal File, {len(d['datasets'])} datasets ({counts})"]
+    n = len(d["datasets"])
+    lines = [f"{d['file']}: Universal File, {n} dataset{'s' if n != 1 else ''} ({counts})"]
     for e in d["datasets"][:limit]:
         t = e["type"]
         if t in ("58", "58b"):
@@ -538,7 +541,8 @@ def describe_lines(d: dict, limit: int = 24) -> list:
         elif t == "55":
             fz = (f"{e['frequency_hz']:.6g} Hz, damping {e['damping_ratio']:.4g}, "
                   if "frequency_hz" in e else "")
-            lines.append(f"  #{e['dataset']} UFF 55: mode {e['mode']}: {fz}{e['nodes']} nodes")
+            lines.append(f"  #{e['dataset']} UFF 55: mode {e['mode']}: {fz}{e['nodes']} node"
+                         f"{'s' if e['nodes'] != 1 else ''}")
         else:
             extra = "".join(f", {k} {v}" for k, v in e.items()
                             if k not in ("dataset", "type", "holds") and v not in ("", None))
