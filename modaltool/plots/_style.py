@@ -202,6 +202,7 @@ def _check_dpi(dpi) -> float:
     return d
 
 
+@styled
 def save_figure(fig, path, dpi: float = 150, size=None, inputs=()) -> Path:
     """Write a figure to ``path``, its format chosen by the suffix, atomically.
 
@@ -238,6 +239,7 @@ def save_figure(fig, path, dpi: float = 150, size=None, inputs=()) -> Path:
     return Path(path)
 
 
+@styled
 def figure_bytes(fig, fmt: str = "png", dpi: float = 110) -> bytes:
     """The figure rendered in memory (``png`` or ``svg``), for embedding."""
     import io

@@ -89,7 +89,7 @@ def plot_shaper(designs, labels=None, *, f_ref: float | None = None, ratio_max: 
     """
     from ..design import ShaperDesign
 
-    ds = [designs] if isinstance(designs, ShaperDesign) else list(designs)
+    ds = [designs] if isinstance(designs, ShaperDesign) else list(designs or ())
     if not ds or not all(isinstance(d, ShaperDesign) for d in ds):
         raise InputError("plot_shaper needs one or more ShaperDesign objects")
     if labels is not None and len(labels) != len(ds):
@@ -111,7 +111,7 @@ def plot_shaper(designs, labels=None, *, f_ref: float | None = None, ratio_max: 
     r = np.linspace(0.0, ratio_max, 801)[1:]
     for k, (d, lab) in enumerate(zip(ds, labels)):
         col = PALETTE[k % len(PALETTE)]
-        dt = (k - (len(ds) - 1) / 2) * 0.008 * t_max
+        dt = k * 0.006 * t_max  # side by side where impulses coincide
         t_ms = 1e3 * (d.shaper.times_s + dt)
         ml, sl, bl = ax_i.stem(t_ms, d.shaper.amplitudes, basefmt=" ", label=lab)
         ml.set(color=col, marker=MARKERS[k % len(MARKERS)], markersize=5)
@@ -129,6 +129,7 @@ def plot_shaper(designs, labels=None, *, f_ref: float | None = None, ratio_max: 
     for vt in sorted({float(d.vtol) for d in ds}):
         ax_v.axhline(100 * vt, color=OKABE_ITO["black"], ls="--", lw=0.9,
                      label=f"V_tol {100 * vt:.3g} %")
+        ax_v.axhspan(0, 100 * vt, color=OKABE_ITO["green"], alpha=0.10, lw=0, zorder=0)
     design_f = sorted({round(m.frequency_hz, 9) for d in ds for m in d.modes})
     for fr in design_f:
         ax_v.axvline(fr / f_d, color=GREY, ls=":", lw=0.9)
@@ -193,7 +194,7 @@ def plot_tmd(designs, labels=None, *, g_range=(0.5, 1.6), optimum: bool = True,
     from ..design import TMDDesign
     from ..design.tmd import primary_response, tmd_tuning
 
-    ds = [designs] if isinstance(designs, TMDDesign) else list(designs)
+    ds = [designs] if isinstance(designs, TMDDesign) else list(designs or ())
     if not ds or not all(isinstance(d, TMDDesign) for d in ds):
         raise InputError("plot_tmd needs one or more TMDDesign objects")
     if labels is not None and len(labels) != len(ds):
@@ -214,19 +215,24 @@ def plot_tmd(designs, labels=None, *, g_range=(0.5, 1.6), optimum: bool = True,
         col = PALETTE[k % len(PALETTE)]
         a = d.absorber
         h = np.abs(primary_response(g, d.mass_ratio, a.frequency_hz / fp, a.damping_ratio, zp))
-        lab = labels[k] if labels else (f"{name.get(d.method, d.method)}: m {a.mass_kg:.3g} kg, "
+        lab = labels[k] if labels else (f"{name.get(d.method, d.method)}: m {a.mass_kg:.3g} kg "
+                                        f"(μ {d.mass_ratio:.3g}), "
                                         f"f_a {a.frequency_hz:.4g} Hz, ζ_a {100 * a.damping_ratio:.3g} %")
         ax.plot(g * fp, h, color=col, lw=1.6, label=lab)
         ax.plot([d.peak_frequency_hz], [d.peak_after], ls="none", marker="o", color=col, ms=5)
-        ax.annotate(f"peak {d.peak_after:.3g}\n(ζ_eff {100 * d.effective_damping_ratio:.3g} %)",
-                    (d.peak_frequency_hz, d.peak_after), xytext=(8, 6),
-                    textcoords="offset points", fontsize=7.5, color=col)
+        ax.annotate(f"peak {d.peak_after:.3g} (ζ_eff {100 * d.effective_damping_ratio:.3g} %)",
+                    (d.peak_frequency_hz, d.peak_after), xytext=(0, 14 + 14 * k),
+                    textcoords="offset points", fontsize=7.5, color=col, ha="center",
+                    bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": col, "lw": 0.6,
+                          "alpha": 0.9},
+                    arrowprops={"arrowstyle": "-", "color": col, "lw": 0.6})
     d0 = ds[0]
     dh = d0.den_hartog
     if d0.method != "den-hartog":
         h = np.abs(primary_response(g, d0.mass_ratio, dh.frequency_hz / fp, dh.damping_ratio, zp))
         ax.plot(g * fp, h, color=OKABE_ITO["black"], ls="--", lw=1.0,
-                label=f"Den Hartog: f_a {dh.frequency_hz:.4g} Hz, ζ_a {100 * dh.damping_ratio:.3g} %")
+                label=f"Den Hartog (μ {d0.mass_ratio:.3g}): f_a {dh.frequency_hz:.4g} Hz, "
+                      f"ζ_a {100 * dh.damping_ratio:.3g} %")
     if optimum and all(d.method != "damped" for d in ds):
         fo, zo = tmd_tuning(d0.mass_ratio, zp, "damped")
         h = np.abs(primary_response(g, d0.mass_ratio, fo, zo, zp))
@@ -238,7 +244,9 @@ def plot_tmd(designs, labels=None, *, g_range=(0.5, 1.6), optimum: bool = True,
     ax.set_ylabel("Dynamic amplification |X₁ K / F| (–)")
     ax.legend(loc="upper right")
     mm = f", modal mass {p.modal_mass_kg:.4g} kg" if p.modal_mass_kg else ""
-    fig.suptitle(title or f"Tuned mass damper on the {fp:.4g} Hz mode (μ {d0.mass_ratio:.3g}{mm})")
+    mus = {round(d.mass_ratio, 12) for d in ds}
+    mu_txt = f"μ {d0.mass_ratio:.3g}" if len(mus) == 1 else f"{len(mus)} mass ratios"
+    fig.suptitle(title or f"Tuned mass damper on the {fp:.4g} Hz mode ({mu_txt}{mm})")
     return fig
 
 
@@ -309,9 +317,10 @@ def plot_lobes(result, *, rpm=None, max_depth_mm: float | None = None, title: st
     ax.set_ylim(0, top)
     ax.set_xlabel("Spindle speed (rpm)")
     ax.set_ylabel("Depth of cut (mm)")
-    ax.legend(loc="upper left")
+    ax.legend(loc="upper right")
     prm = result.parameters
-    what = f"{prm.get('flutes', 1)} flute(s)"
+    nf = int(prm.get("flutes", 1))
+    what = f"{nf} flute" + ("s" if nf != 1 else "")
     fig.suptitle(title or f"Stability lobes ({result.model} model, {what}), chatter at "
                  f"{result.absolute_limit_frequency_hz:.4g} Hz")
     return fig
