@@ -310,8 +310,9 @@ def record_html(report, *, data=None, shapers=(), vtol: float = 0.05, tmd_mass_k
                          "Force and responses per hit: trigger, force window, rejected hits."))
         if frf is not None:
             figs.append(("frf", plot_frf(frf), "FRF magnitude, phase and coherence."))
-        figs.append(("stabilisation", plot_stabilisation(model, frf),
-                     "Stabilisation diagram: poles per order, selected clusters ringed."))
+        if isinstance(meta.get("stabilisation"), dict) and meta["stabilisation"].get("order"):
+            figs.append(("stabilisation", plot_stabilisation(model, frf),
+                         "Stabilisation diagram: poles per order, selected clusters ringed."))
         if frf is not None:
             figs.append(("fit", plot_fit(model, frf),
                          "Measured (solid) and synthesized (dashed) FRFs, modes numbered."))
@@ -334,6 +335,9 @@ def record_html(report, *, data=None, shapers=(), vtol: float = 0.05, tmd_mass_k
         figs.append(("tmd", plot_tmd(d), "Primary response without and with the absorber."))
         designs_done.append("tmd")
     body.append("<h2>Figures</h2>")
+    if not figs:
+        body.append("<p class='muted'>No figures: the report holds no stabilisation diagram and "
+                    "no data file was given (--data).</p>")
     for key, fig, cap_text in figs:
         body.append(_figure(fig, cap_text, key))
         figures.append(key)

@@ -169,3 +169,17 @@ def test_record_renders_in_headless_chromium(rec, tmp_path):
     blue = (abs(rgb[..., 0] - 0x00) < 30) & (abs(rgb[..., 1] - 0x72) < 30) & \
         (abs(rgb[..., 2] - 0xB2) < 30)
     assert blue.sum() > 500
+
+
+def test_record_of_a_minimal_report(tmp_path):
+    """A hand-written report (no diagram, no hits, no fit settings) still makes a record."""
+    (tmp_path / "m.yaml").write_text(
+        "modaltool_report: 1\nchannels: ['tcp:+X']\nreference: {point: tcp, direction: [1, 0, 0]}\n"
+        "modes:\n- {frequency_hz: 20.0, damping_ratio: 0.02, modal_mass_kg: 4.0,"
+        " shape: {'tcp:+X': [0.5, 0.0]}}\n", encoding="utf-8")
+    r = CliRunner().invoke(main, ["record", str(tmp_path / "m.yaml"), "--shaper", "zv",
+                                  "-o", str(tmp_path / "m.html")])
+    assert r.exit_code == 0, r.output
+    text = (tmp_path / "m.html").read_text(encoding="utf-8")
+    assert "20.0000" in text and "The report holds no hit list." in text
+    assert re.findall(r'alt="([a-z]+)"', text) == ["shaper"]
