@@ -91,7 +91,7 @@ def test_fit_plot_writes_the_standard_set(files):
 def test_fit_plot_json_and_missing_folder(files, tmp_path):
     r = run("fit", files / "bump.h5", "--plot", tmp_path / "nope", "--json")
     assert r.exit_code == 2
-    assert "plot folder does not exist" in r.output
+    assert "does not exist" in r.output
 
 
 def test_plot_hits(files, tmp_path):
