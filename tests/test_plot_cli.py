@@ -60,6 +60,7 @@ def png_size(path):
 def test_cli_import_does_not_import_matplotlib():
     code = ("import sys, modaltool.cli, modaltool.plot, modaltool.plots, modaltool.record; "
             "from modaltool.cli import main\n"
+            "import modaltool as mt; mt.plot_frf, mt.save_figure, mt.write_record\n"
             "try:\n    main(['--help'], standalone_mode=False)\nexcept SystemExit:\n    pass\n"
             "assert 'matplotlib' not in sys.modules, 'matplotlib imported'\nprint('ok')")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)

@@ -137,7 +137,7 @@ def plot_hits(capture, qa=None, *, threshold: float | None = None,
         t = starts[h] + t_local
         for r, ax in enumerate(left):
             x = seg.force[h] if r == 0 else seg.response[h, idx[r - 1]]
-            tt, xx = decimate_minmax(t, x, max_points // max(1, seg.n_hits))
+            tt, xx = decimate_minmax(t, x, max(400, max_points // max(1, seg.n_hits)))
             ax.plot(tt, xx, color=col, lw=0.7)
             if not ok:
                 ax.axvspan(t[0], t[-1], color=OKABE_ITO["vermillion"], alpha=0.08, lw=0)
