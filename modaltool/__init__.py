@@ -32,6 +32,9 @@ _LAZY = {
     "design_shaper": "design", "design_tmd": "design", "design_notch": "design",
     "stability_lobes": "design", "estimate_two_mass": "design", "estimate_cantilever": "design",
     "fit_modes": "fitting", "fit_capture": "fitting", "fit_file": "fitting",
+    "plot_hits": "plot", "plot_frf": "plot", "plot_fit": "plot", "plot_stabilisation": "plot",
+    "plot_shaper": "plot", "plot_tmd": "plot", "plot_lobes": "plot", "save_figure": "plot",
+    "record_html": "record", "write_record": "record",
 }
 
 
