@@ -164,14 +164,28 @@ class TestFitCapture:
             assert g.modal_mass_kg == pytest.approx(1 / float(en @ t.shape.real) ** 2, rel=0.05)
             assert g.frequency_std_hz is None
 
-    def test_truncated_record_window_correction(self):
-        true = ModalModel([Mode(15.0, 0.01, shape=[0.3, 0.1, 0.05]),
-                           Mode(41.0, 0.01, shape=[0.1, -0.2, 0.25])], triax_outputs(), hammer())
-        cap = simulate(true, frame_s=2.0, noise_force=0.05, noise_response=0.004, seed=5)
-        fit = fit_capture(cap, jackknife=False)
+    @pytest.mark.parametrize("record_s", [0.5, 2.0])
+    def test_truncated_record_window_correction(self, record_s):
+        """Hits recorded for less than the ring-down (each frame cut short, the structure at
+        rest at each impact): the FRF step applies the exponential window, the fit models the
+        window and the truncation and removes 1/τ from the poles."""
+        from modaltool.capture import Capture
+        from modaltool.hits import segment
+
+        true = ModalModel([Mode(8.0, 0.01, shape=[0.3, 0.1, 0.05]),
+                           Mode(23.5, 0.008, shape=[0.05, 0.28, 0.1]),
+                           Mode(41.0, 0.02, shape=[0.22, -0.06, 0.2])], triax_outputs(), hammer())
+        seg = segment(simulate(true, noise_force=0.05, noise_response=0.004, seed=2))
+        n = int(record_s * seg.fs)
+        cut = Capture(seg.fs, seg.force[:, :n], seg.response[:, :, :n], seg.force_channel,
+                      seg.response_channels, seg.meta, segmented=True)
+        fit = fit_capture(cut, jackknife=False)
         tau = fit.meta["fit"]["exponential_tau_s"]
-        assert tau is not None and tau > 0
+        assert tau is not None and 0 < tau < record_s
+        assert len(fit.modes) == 3
         for g, t in zip(fit.modes, true.modes):
-            assert g.damping_ratio_raw > g.damping_ratio
+            assert g.damping_ratio_raw > g.damping_ratio + 1e-3
             assert g.damping_ratio == pytest.approx(t.damping_ratio, rel=0.05)
             assert g.frequency_hz == pytest.approx(t.frequency_hz, rel=0.002)
+            assert g.modal_mass_kg == pytest.approx(1 / t.shape[0].real ** 2, rel=0.05)
+            assert mac(g.shape, t.shape) > 0.99

@@ -108,21 +108,22 @@ class TestCorrections:
     def test_exponential_window_correction(self):
         true = points_model(SIX[1:3])
         tau = 0.5
-        # what the window does: every pole moves left by 1/τ, residues unchanged
-        windowed = []
-        for m in true.modes:
-            lam = m.pole - 1 / tau
-            fn, z = abs(lam) / (2 * np.pi), -lam.real / abs(lam)
-            windowed.append(Mode(fn, z, residues=np.outer(m.shape, m.shape[:1]) / (2j * m.omega_d)
-                                 * (m.omega_d / lam.imag)))
-        wm = ModalModel(windowed, true.outputs, true.inputs)
+        # what the window e^{-t/τ} on force and response does: H_w(jω) = H(jω + 1/τ), i.e.
+        # every pole moves left by 1/τ and the accelerance factor is (jω + 1/τ)²
+        s = 2j * np.pi * F + 1 / tau
+        R = true.residue_matrix()
+        H = np.zeros((len(true.outputs), 1, F.size), complex)
+        for m, r in zip(true.modes, R):
+            H += r[..., None] / (s - m.pole) + np.conj(r)[..., None] / (s - np.conj(m.pole))
+        H *= s ** 2
         step = {"step": "window", "exponential_tau_s": tau}
-        frf = frfset(wm, processing=(step,))
+        frf = FRFSet(F, H, None, true.outputs, true.inputs, processing=(step,))
         assert window_tau(frf.processing) == tau
         fit = fit_modes(frf)
         check(fit, true, df=1e-7, dz=1e-5, dm=1e-5, mac_min=1 - 1e-8)
-        for g, w in zip(fit.modes, wm.modes):
-            assert g.damping_ratio_raw == pytest.approx(w.damping_ratio, rel=1e-5)
+        for g, t in zip(fit.modes, true.modes):
+            lam = t.pole - 1 / tau
+            assert g.damping_ratio_raw == pytest.approx(-lam.real / abs(lam), rel=1e-5)
         assert fit.meta["fit"]["exponential_tau_s"] == tau
 
     def test_oblique_hammer_driving_point(self):

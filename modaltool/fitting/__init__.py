@@ -5,8 +5,8 @@ The one entry point is :func:`fit_modes` (FRFs → :class:`~modaltool.modal.Moda
 """
 from __future__ import annotations
 
-from .core import choose_band, fit_modes, window_tau
+from .core import choose_band, fit_modes, record_timing, window_tau
 from .files import fit_file
 from .jackknife import fit_capture
 
-__all__ = ["fit_modes", "fit_capture", "fit_file", "choose_band", "window_tau"]
+__all__ = ["fit_modes", "fit_capture", "fit_file", "choose_band", "window_tau", "record_timing"]

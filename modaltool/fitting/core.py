@@ -24,11 +24,11 @@ import numpy as np
 from ..errors import DataQualityWarning, FitError, InputError
 from ..modal import ModalModel, Mode, modal_from_pole, mpc, scale_mode
 from .lscf import lscf
-from .lsfd import lsfd, refine_poles
+from .lsfd import frf_model, lsfd, refine_poles
 from .select import eliminate, noise_weights
 from .stabilisation import cluster_poles, stabilisation_diagram
 
-__all__ = ["fit_modes", "choose_band", "window_tau"]
+__all__ = ["fit_modes", "choose_band", "window_tau", "record_timing"]
 
 METHODS = ("lscf", "rfp")
 MIN_COHERENCE = 0.6
@@ -44,6 +44,21 @@ def window_tau(processing) -> float | None:
             if t is not None and float(t) > 0 and math.isfinite(float(t)):
                 tau = float(t)
     return tau
+
+
+def record_timing(frf) -> tuple:
+    """``(T, t0)``: frame length (1/Δf, s) and impact time in the frame (s) of FRFs made by
+    :func:`~modaltool.frf.estimate_frf` (from its ``processing``), else ``(None, None)``."""
+    t0 = df = None
+    for step in frf.processing or ():
+        if isinstance(step, dict):
+            if step.get("step") == "window" and step.get("trigger_s") is not None:
+                t0 = float(step["trigger_s"])
+            if step.get("step") == "frf" and step.get("df_hz"):
+                df = float(step["df_hz"])
+    if t0 is None or df is None or not (df > 0 and 0 <= t0 < 1 / df):
+        return (None, None)
+    return (1.0 / df, t0)
 
 
 def choose_band(frf, band=None) -> tuple:
@@ -151,7 +166,18 @@ def _subbands(f, band):
     return out
 
 
-def _multiband_clusters(method, f, Y, orders, inner, *, auto_order=True):
+def _shift(spec) -> float:
+    """1/τ of the exponential window in an FRF model spec (0 without a window)."""
+    return 1.0 / spec[3] if isinstance(spec, tuple) and spec[3] else 0.0
+
+
+def _zeta_true(lam, spec):
+    """Damping ratio of poles once the window's 1/τ is removed."""
+    lam = np.asarray(lam, complex)
+    return (-lam.real - _shift(spec)) / np.abs(lam)
+
+
+def _multiband_clusters(method, f, Y, orders, inner, *, auto_order=True, shift=0.0):
     """Stabilisation diagram of the band and clusters pooled over its sub-bands.
 
     Returns the band's diagram (for the report) and the pooled clusters, a cluster dropped when
@@ -170,7 +196,7 @@ def _multiband_clusters(method, f, Y, orders, inner, *, auto_order=True):
             ords = [n for n in orders if n <= mo]
         per_order = _poles_per_order(method, fs, Ys, ords)
         d = stabilisation_diagram(per_order, (inner[0], min(inner[1], keep_hi)),
-                                  max_damping=MAX_DAMPING)
+                                  max_damping=MAX_DAMPING, sigma_shift=shift)
         if diagram is None:
             diagram = d
         pooled.extend(cluster_poles(d))
@@ -212,11 +238,26 @@ def _shape_index(n_out, n_in, outputs, inputs):
     return np.arange(n_out) * n_in
 
 
+def _near_lines(f, lam, spec, width=10.0):
+    """Lines within ``width`` half-power bandwidths (at least 3 % and 8 lines) of any pole:
+    where the data say something about the poles. The refinement runs on these only."""
+    fr = np.abs(lam) / (2 * math.pi)
+    z = np.clip(_zeta_true(lam, spec), 0.0, None) + _shift(spec) / np.abs(lam)
+    df = float(np.median(np.diff(f))) if f.size > 1 else 0.0
+    half = np.maximum.reduce([width * z * fr, 0.03 * fr, np.full(fr.shape, 8 * df)])
+    sel = np.zeros(f.size, bool)
+    for c, h in zip(fr, half):
+        sel |= np.abs(f - c) <= h
+    return sel if sel.sum() >= 16 else np.ones(f.size, bool)
+
+
 def _refine(f, Y, quantity, lam):
     """Refined poles, each kept where the refinement makes it unstable or over-damped."""
     wk = noise_weights(f, Y, lam, quantity)
-    new = refine_poles(f, Y, lam, quantity, frf_weights=wk)
-    ok = (new.real < 0) & (-new.real / np.abs(new) <= MAX_DAMPING)
+    sel = _near_lines(f, lam, quantity)
+    new = refine_poles(f[sel], Y[:, sel], lam, quantity, frf_weights=wk)
+    zt = _zeta_true(new, quantity)
+    ok = (new.real < 0) & (zt > 0) & (zt <= MAX_DAMPING)
     return np.where(ok, new, lam), wk
 
 
@@ -257,6 +298,7 @@ def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, drive=N
                    shape_idx=shape_idx, band=band, drive=drive)
     fr = np.abs(lam) / (2 * math.pi)
     z = -lam.real / np.abs(lam)
+    z = _zeta_true(lam, quantity)
     ok = (fr >= band[0]) & (fr <= band[1]) & (z > 0) & (z <= MAX_DAMPING)
     lam = lam[ok]
     lam = lam[np.argsort(np.abs(lam))]
@@ -303,13 +345,21 @@ def _deflate(f, Y, quantity, lam, *, n_modes, shape_idx, band, drive=None, round
         res = lsfd(f, Y, lam, quantity) if lam.size else None
         R = Y - res.fitted if res is not None else Y
         mo = min(40, _default_max_order(f, R))
-        _, cl = _multiband_clusters("lscf", f, R, list(range(2, mo + 1, 2)), band)
+        _, cl = _multiband_clusters("lscf", f, R, list(range(2, mo + 1, 2)), band,
+                                    shift=_shift(quantity))
         new = np.array([c.pole for c in cl], complex)
         if new.size == 0:
             break
         cand = np.concatenate([lam, new])
-        ref = _refine_eliminate(f, Y, quantity, cand, n_modes=n_modes, shape_idx=shape_idx,
-                                drive=drive)
+        # a cheap first screening with the poles fixed, then the joint refinement
+        wk = noise_weights(f, Y, cand, quantity)
+        # (significance only: unrefined poles of a close pair have distorted residues)
+        keep, _ = eliminate(f, Y, cand, quantity, wk, n_modes=n_modes, shape_idx=shape_idx,
+                            min_mpc=-np.inf, protect=range(lam.size))
+        if not any(k >= lam.size for k in keep):
+            break
+        ref = _refine_eliminate(f, Y, quantity, cand[keep], n_modes=n_modes,
+                                shape_idx=shape_idx, drive=drive)
         old_kept = sum(any(abs(r - p) < 0.01 * abs(p) for r in ref) for p in lam)
         if ref.size <= old_kept:
             break
@@ -394,16 +444,17 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
     orders = _orders(max_order, method)
     margin = 0.005 * b[1]
     inner = (b[0] + margin if b[0] > 0 else 0.0, b[1] - margin)
-    diagram, clusters = _multiband_clusters(method, f, Y, orders, inner,
+    spec = frf_model("accelerance", *record_timing(frf), tau_s=window_tau(frf.processing))
+    diagram, clusters = _multiband_clusters(method, f, Y, orders, inner, shift=_shift(spec),
                                             auto_order=max_order_opt is None)
     shape_idx = _shape_index(n_out, n_in, acc.outputs, acc.inputs)
-    lam, report = _select(f, Y, "accelerance", clusters, n_modes=n_modes, near=near,
+    lam, report = _select(f, Y, spec, clusters, n_modes=n_modes, near=near,
                           shape_idx=shape_idx, band=inner,
                           drive=_drive_weights(acc.outputs, acc.inputs))
     if lam.size == 0:
         raise FitError(f"no stable mode found in the band {b[0]:.4g}-{b[1]:.4g} Hz",
                        hint="check the band and the data, or give --near")
-    res = lsfd(f, Y, lam, "accelerance")
+    res = lsfd(f, Y, lam, spec)
     tau = window_tau(frf.processing)
     names = [f"{o.name}/{i.name}" if n_in > 1 else o.name for o in acc.outputs
              for i in acc.inputs]

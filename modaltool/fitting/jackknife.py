@@ -7,8 +7,8 @@ import warnings
 import numpy as np
 
 from ..modal import modal_from_pole
-from .core import fit_modes, window_tau
-from .lsfd import refine_poles
+from .core import fit_modes, record_timing, window_tau
+from .lsfd import frf_model, refine_poles
 from .select import noise_weights
 
 __all__ = ["fit_capture", "jackknife_std"]
@@ -29,8 +29,9 @@ def _refit_poles(frf, band, poles):
     sel = (acc.frequency >= band[0]) & (acc.frequency <= band[1]) & (acc.frequency > 0)
     f = acc.frequency[sel]
     Y = acc.H[..., sel].reshape(acc.n_out * acc.n_in, f.size)
-    wk = noise_weights(f, Y, poles, "accelerance")
-    return refine_poles(f, Y, poles, "accelerance", frf_weights=wk)
+    spec = frf_model("accelerance", *record_timing(frf), tau_s=window_tau(frf.processing))
+    wk = noise_weights(f, Y, poles, spec)
+    return refine_poles(f, Y, poles, spec, frf_weights=wk)
 
 
 def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, frf_opts=None,

@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import InputError
 from ..units import FRF_FORMS
 
-__all__ = ["lsfd", "lsfd_basis", "refine_poles", "LSFDResult"]
+__all__ = ["lsfd", "lsfd_basis", "refine_poles", "frf_model", "LSFDResult"]
 
 
 class LSFDResult:
@@ -44,28 +44,86 @@ class LSFDResult:
             residues, lower, upper, fitted, rss)
 
 
-def lsfd_basis(frequency_hz, poles, quantity: str = "accelerance", *, lower: bool = True,
+def frf_model(quantity, record_s=None, trigger_s=None, tau_s=None):
+    """The FRF model spec the fitting functions take as ``quantity``.
+
+    Parameters
+    ----------
+    quantity : {"accelerance", "mobility", "receptance"}
+    record_s : float, optional
+        Length T of the record (frame) each FRF line is a DFT bin of, s (1/Δf).
+    trigger_s : float, optional
+        Time t0 of the impact from the start of the frame, s.
+    tau_s : float, optional
+        Time constant of the exponential window applied from t0 to force and response, s.
+        Windowing by ``e^{−(t−t0)/τ}`` turns the FRF into ``H(jω + 1/τ)``: the poles move left
+        by 1/τ and the accelerance factor becomes ``(jω + 1/τ)²`` — modelled exactly here, so
+        the fitted poles are the windowed ones and ``λ + 1/τ`` are the true ones.
+
+    Returns
+    -------
+    str or tuple
+        ``quantity`` alone, or ``(quantity, T − t0, t0)``: then every mode's term carries the
+        truncation factor of a response that has not died out by the end of the frame,
+        ``1 − exp(λ(T − t0))·exp(jω t0)`` at the DFT lines (exact for a free decay from t0 cut
+        at T, see :func:`lsfd_basis`).
+    """
+    tau = None if tau_s is None else float(tau_s)
+    if record_s is None or trigger_s is None:
+        return quantity if tau is None else (quantity, None, 0.0, tau)
+    return (quantity, float(record_s) - float(trigger_s), float(trigger_s), tau)
+
+
+def _spec(quantity):
+    if isinstance(quantity, tuple):
+        q, tp, t0, tau = quantity
+    else:
+        q, tp, t0, tau = quantity, None, None, None
+    if q not in FRF_FORMS:
+        raise InputError(f"`quantity` must be one of {', '.join(FRF_FORMS)}, got {q!r}")
+    return q, tp, t0, tau
+
+
+def lsfd_basis(frequency_hz, poles, quantity="accelerance", *, lower: bool = True,
                upper: bool = True) -> np.ndarray:
     """Complex basis matrix of the LSFD model, shape (n_f, 2·n_modes + n_residuals).
 
     Columns ``2r`` and ``2r+1`` multiply Re R_r and Im R_r; then L (if ``lower``) and U
     (if ``upper``). Each column is multiplied by ``(jω)^p``, p = 2, 1, 0 for accelerance,
     mobility, receptance data.
+
+    With ``quantity = (form, T', t0)`` (see :func:`frf_model`) a mode's terms are multiplied
+    by the truncation factor: the DFT over a frame [0, T) of a free decay ``R e^{λ(t − t0)}``
+    starting at t0, divided by the force's delay ``e^{−jωt0}``, is
+    ``R (1 − e^{λT'} e^{jωt0})/(jω − λ)`` at the lines ω = 2πk/T (T' = T − t0); in accelerance
+    (mobility) the cut-off part is that of ``λ²R e^{λt}`` (``λR e^{λt}``), the impulsive part of
+    the derivative at t0 being in the record. For a record that decays the factor is 1; for a
+    truncated (and exponentially windowed) one it removes the leakage bias from the poles and
+    residues.
     """
-    if quantity not in FRF_FORMS:
-        raise InputError(f"`quantity` must be one of {', '.join(FRF_FORMS)}, got {quantity!r}")
+    form, tp, t0, tau = _spec(quantity)
     jw = 2j * np.pi * np.asarray(frequency_hz, float)
     lam = np.asarray(poles, complex).reshape(-1)
-    p = FRF_FORMS[quantity] + 2
-    g = jw ** p
+    p = FRF_FORMS[form] + 2
+    shift_s = 0.0 if tau is None else 1.0 / tau
+    sw = jw + shift_s  # the windowed FRF is H(jω + 1/τ)
+    g = sw ** p
     a = 1.0 / (jw[:, None] - lam[None, :])
     b = 1.0 / (jw[:, None] - np.conj(lam)[None, :])
+    ga = a * g[:, None]
+    gb = b * g[:, None]
+    if tp is not None:
+        # the p-th derivative of R e^{λt} is λ^p R e^{λt} (plus impulses at t0, not cut off)
+        shift = np.exp(jw * t0)[:, None]
+        ga = ga - a * ((lam + shift_s) ** p * np.exp(lam * tp))[None, :] * shift
+        lc = np.conj(lam)
+        gb = gb - b * ((lc + shift_s) ** p * np.exp(lc * tp))[None, :] * shift
     cols = np.empty((jw.size, 2 * lam.size + int(lower) + int(upper)), complex)
-    cols[:, 0:2 * lam.size:2] = (a + b) * g[:, None]
-    cols[:, 1:2 * lam.size:2] = 1j * (a - b) * g[:, None]
+    cols[:, 0:2 * lam.size:2] = ga + gb
+    cols[:, 1:2 * lam.size:2] = 1j * (ga - gb)
     k = 2 * lam.size
     if lower:
-        cols[:, k] = g / jw ** 2
+        cols[:, k] = g / sw ** 2
         k += 1
     if upper:
         cols[:, k] = g
@@ -110,7 +168,7 @@ def _solve(A: np.ndarray, Y: np.ndarray, w=None):
     return x / scale[:, None]
 
 
-def lsfd(frequency_hz, H, poles, quantity: str = "accelerance", *, lower: bool = True,
+def lsfd(frequency_hz, H, poles, quantity="accelerance", *, lower: bool = True,
          upper: bool = True, weights=None) -> LSFDResult:
     """Residues and residuals of every FRF with the poles fixed.
 
@@ -123,8 +181,8 @@ def lsfd(frequency_hz, H, poles, quantity: str = "accelerance", *, lower: bool =
         reshaped to ``(out·in, f)``.
     poles : array_like, complex, shape (n_modes,)
         Poles λ (rad/s), upper half plane.
-    quantity : {"accelerance", "mobility", "receptance"}
-        Form of ``H``.
+    quantity : {"accelerance", "mobility", "receptance"} or tuple
+        Form of ``H``, or a spec of :func:`frf_model` (form and truncation of the record).
     lower, upper : bool
         Fit the lower and upper residual terms.
     weights : array_like, shape (n_f,), optional
@@ -170,7 +228,7 @@ def _poles_from_params(u: np.ndarray, w0: np.ndarray) -> np.ndarray:
     return -z * wn + 1j * wn * np.sqrt(np.clip(1 - z * z, 1e-12, None))
 
 
-def refine_poles(frequency_hz, H, poles, quantity: str = "accelerance", *,
+def refine_poles(frequency_hz, H, poles, quantity="accelerance", *,
                  frf_weights=None, lower: bool = True, upper: bool = True,
                  max_nfev: int | None = None) -> np.ndarray:
     """Refine poles by nonlinear least squares on all FRFs (variable projection).
@@ -220,7 +278,7 @@ def refine_poles(frequency_hz, H, poles, quantity: str = "accelerance", *,
 
     try:
         sol = least_squares(resid, u0, method="lm", x_scale="jac",
-                            max_nfev=max_nfev or 60 * (u0.size + 1), xtol=1e-10, ftol=1e-12)
+                            max_nfev=max_nfev or 20 * (u0.size + 1), xtol=1e-10, ftol=1e-10)
     except (ValueError, np.linalg.LinAlgError):  # pragma: no cover - defensive
         return lam0
     lam = _poles_from_params(sol.x, w0)

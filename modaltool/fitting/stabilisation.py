@@ -77,8 +77,8 @@ def _mac_rows(a: np.ndarray, b: np.ndarray) -> float:
     return float(abs(np.vdot(a, b)) ** 2 / den) if den > 0 else 0.0
 
 
-def stabilisation_diagram(per_order, band, *, criteria=None, max_damping: float = 0.2
-                          ) -> StabilisationDiagram:
+def stabilisation_diagram(per_order, band, *, criteria=None, max_damping: float = 0.2,
+                          sigma_shift: float = 0.0) -> StabilisationDiagram:
     """Stability status of every pole in ``band`` against the previous order.
 
     Parameters
@@ -91,6 +91,9 @@ def stabilisation_diagram(per_order, band, *, criteria=None, max_damping: float 
         ``{"frequency": 0.01, "damping": 0.05, "mac": 0.98}`` by default.
     max_damping : float
         Poles more damped than this are marked ``u``.
+    sigma_shift : float
+        Decay rate 1/τ (1/s) an exponential window added to every pole: the damping limits
+        apply to ``(−Re λ − sigma_shift)/|λ|``, the damping the pole will have once corrected.
 
     Returns
     -------
@@ -107,7 +110,8 @@ def stabilisation_diagram(per_order, band, *, criteria=None, max_damping: float 
         st = []
         for i, p in enumerate(lam):
             z = -p.real / abs(p)
-            if not (0 < z <= max_damping):
+            zc = (-p.real - sigma_shift) / abs(p)
+            if not (0 < zc <= max_damping):
                 st.append("u")
                 continue
             if prev_lam is None or prev_lam.size == 0:
