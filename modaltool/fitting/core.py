@@ -13,6 +13,13 @@ Steps (each recorded in ``model.meta["fit"]``):
 5. pole refinement by variable-projection least squares on all FRFs, then a second validation;
 6. LSFD residues with lower and upper residuals; exponential-window correction of the poles;
    unit-modal-mass scaling, modal mass at the driving point, MPC, fit error per mode and channel.
+
+When the FRFs come from :func:`~modaltool.frf.estimate_frf` (their ``processing`` names the
+frame, the trigger time and the exponential window), the LSFD model and the refinement are those
+of the processed data: a windowed FRF is ``H(jω + 1/τ)`` (poles moved left by 1/τ *and* the
+accelerance factor ``(jω + 1/τ)²``), and a response still ringing at the end of the frame adds
+the truncation term of :func:`~modaltool.fitting.lsfd.lsfd_basis`; so short, windowed records
+give the true damping and modal mass, not only the true poles.
 """
 from __future__ import annotations
 
@@ -504,6 +511,9 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
         "residuals": ["lower", "upper"], "pole_refinement": "variable projection",
         "criteria": dict(diagram.criteria), "max_damping": MAX_DAMPING,
         "exponential_tau_s": tau, "fit_error": float(f"{tot_err:.4g}"),
+        "frf_model": ("H(jw + 1/tau) with poles moved by -1/tau" if tau else "H(jw)")
+        + (", record truncation at the frame end" if isinstance(spec, tuple) and spec[1]
+           is not None else ""),
         "n_clusters": len(clusters),
     }
     stab = diagram.to_dict(clusters, [m.frequency_hz for m in modes])
