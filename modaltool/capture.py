@@ -222,6 +222,10 @@ class Capture:
             object.__setattr__(new, name, value)
         return new
 
+    def hit(self, h: int) -> tuple:
+        """Force ``(n,)`` and responses ``(n_ch, n)`` of hit ``h`` (read-only views)."""
+        return self.force[h], self.response[h]
+
     @property
     def n_hits(self) -> int:
         """Number of hits (1 for a continuous record)."""

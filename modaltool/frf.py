@@ -211,6 +211,20 @@ def excited_band(frequency, Gff, drop_db: float = 20.0) -> tuple:
     return float(f[0]), float(top)
 
 
+def _hit_block(seg, hits):
+    """Force ``(k, n)`` and responses ``(k, n_ch, n)`` of some hits: views of an in-memory
+    capture when the hits are consecutive, else stacked copies (read from disk for a stream)."""
+    from .capture import Capture
+
+    if isinstance(seg, Capture):
+        if hits == list(range(hits[0], hits[-1] + 1)):
+            rows = slice(hits[0], hits[-1] + 1)
+            return seg.force[rows], seg.response[rows]
+        return seg.force[hits], seg.response[hits]
+    parts = [seg.hit(h) for h in hits]
+    return np.stack([p[0] for p in parts]), np.stack([p[1] for p in parts])
+
+
 def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
                  exp_window="auto", keep_all: bool = False, use_hits=None,
                  form: str = "accelerance", threshold: float | None = None,
@@ -267,11 +281,13 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
 
     from . import __version__
     from .capture import Capture
-    from .hits import check_hits, pulse_of, segment, select_hits
-    from .windows import choose_tau, exponential_window
+    from .hits import check_hits, segment, select_hits
+    from .windows import decay_stats, exponential_window, tau_for
     from .windows import force_window as make_force_window
 
-    if not isinstance(capture, Capture):
+    from .stream import SegmentedStream, StreamCapture
+
+    if not isinstance(capture, (Capture, StreamCapture, SegmentedStream)):
         raise InputError(f"estimate_frf needs a Capture, got {type(capture).__name__}")
     if estimator not in ESTIMATORS:
         raise InputError(f"`estimator` must be one of {', '.join(ESTIMATORS)}, got {estimator!r}")
@@ -299,39 +315,43 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
             warnings.warn(f"hit {r['hit']} rejected: {r['reason']}", HitRejectedWarning,
                           stacklevel=2)
     fs, n = seg.fs, seg.n_samples
-    pulses = {h: pulse_of(seg.force[h]) for h in kept}
-    trig = min(p[1] for p in pulses.values())
-    # a slice (a view, no copy) when the kept hits are consecutive, as they usually are
-    sel = slice(kept[0], kept[-1] + 1) if kept == list(range(kept[0], kept[-1] + 1)) else kept
-    # noise floor of each response channel from the pretrigger, when there is one
-    # (the quietest hit's: a truncated record rings on into the next hit's pretrigger)
-    noise = None
-    if trig >= 16:
-        pre = seg.response[sel, :, : trig - 2]
-        noise = np.sqrt(np.einsum("hcn,hcn->hc", pre, pre) / pre.shape[2]).min(axis=0)
+    n_ch = len(seg.response_channels)
+    pulses = {q.index: q.pulse for q in qa}
+    trig = min(pulses[h][0] for h in kept)
+    # hits in blocks: every transform is one multi-threaded FFT call, memory stays bounded
+    # (a capture streamed from disk is read block by block, never whole)
+    block = max(1, int(2 ** 22 // max(1, n * (n_ch + 1))))
+    blocks = [kept[b0:b0 + block] for b0 in range(0, len(kept), block)]
     if exp_window == "off":
         tau = None
     elif tau_given is not None:
         tau = tau_given
     else:
-        tau = choose_tau(seg.response[sel], fs, trig, noise)
+        # noise floor of each response channel from the pretrigger, when there is one (the
+        # quietest hit's: a truncated record rings on into the next hit's pretrigger)
+        ratio, tail, pre = [], [], []
+        for hits in blocks:
+            _, x = _hit_block(seg, hits)
+            r, t = decay_stats(x, trig)
+            ratio.append(r)
+            tail.append(t)
+            if trig >= 16:
+                p_ = x[:, :, : trig - 2]
+                pre.append(np.sqrt(np.einsum("hcn,hcn->hc", p_, p_) / p_.shape[2]))
+        noise = np.concatenate(pre).min(axis=0) if pre else None
+        tau = tau_for(np.concatenate(ratio), np.concatenate(tail), noise, (n - 1 - trig) / fs)
     w_exp = exponential_window(n, fs, trig, tau) if tau is not None else None
     n_f = n // 2 + 1
-    n_ch = seg.response.shape[1]
     Gff = np.zeros(n_f)
     Gxx = np.zeros((n_ch, n_f))
     Gfx = np.zeros((n_ch, n_f), complex)
-    # hits in blocks: every transform is one multi-threaded FFT call, memory stays bounded
-    block = max(1, int(2 ** 22 // max(1, n * (n_ch + 1))))
-    for b0 in range(0, len(kept), block):
-        hits = kept[b0:b0 + block]
-        rows = slice(hits[0], hits[-1] + 1) if isinstance(sel, slice) else hits
-        f = np.array(seg.force[rows])
+    for hits in blocks:
+        f, x = _hit_block(seg, hits)
+        f = np.array(f)
         if force_window:
             for r, h in enumerate(hits):
-                _, i0, i1, _ = pulses[h]
+                i0, i1 = pulses[h]
                 f[r] *= make_force_window(n, fs, i0, i1)
-        x = seg.response[rows]
         if w_exp is not None:
             f *= w_exp
             x = x * w_exp
@@ -346,7 +366,7 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
     H, coh = spectra_to_frf(Gff, Gxx, Gfx, estimator)
     jw = 2j * np.pi * freq
     for c, ch in enumerate(seg.response_channels):
-        p = _TO_ACCEL.get(ch.quantity)
+        p = _TO_ACCEL.get(ch.quantity)  # noqa: B007
         if p is None:
             raise InputError(f"response channel {ch.name} measures {ch.quantity}",
                              hint="responses must be acceleration, velocity or displacement")

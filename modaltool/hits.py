@@ -55,6 +55,7 @@ class HitQA:
     peak_force_n: float
     pulse_width_s: float
     flags: tuple = field(default_factory=tuple)
+    pulse: tuple = ()  # first and last sample of the main pulse (above 5 % of its peak)
 
     @property
     def ok(self) -> bool:
@@ -170,15 +171,40 @@ def segment(capture: Capture, *, threshold: float | None = None, pretrigger_s: f
     InputError
         No impact found in the force, or a frame too short to analyse.
     """
+    from .stream import SegmentedStream, StreamCapture, find_triggers_stream
+
     if capture.segmented or capture.n_hits > 1:
         return capture
     fs = capture.fs
-    force = capture.force[0]
-    trig = find_triggers(force, fs, threshold=threshold, holdoff_s=holdoff_s)
+    streamed = isinstance(capture, StreamCapture)
+    if streamed:
+        trig = find_triggers_stream(capture, threshold=threshold, holdoff_s=holdoff_s)
+        n = capture.n_samples
+    else:
+        force = capture.force[0]
+        trig = find_triggers(force, fs, threshold=threshold, holdoff_s=holdoff_s)
+        n = force.size
     if trig.size == 0:
         raise InputError("no impact found in the force channel",
                          hint="check the force channel, or give a lower trigger level")
-    n = force.size
+    rows, frame, pre, dropped = _frames(trig, n, fs, pretrigger_s, frame_s)
+    starts = [r / fs for r in rows]
+    meta = dict(capture.meta)
+    meta["hit_starts_s"] = starts
+    meta["pretrigger_s"] = pre / fs
+    if dropped:
+        meta["hits_dropped"] = dropped
+    if streamed:
+        return SegmentedStream(capture, rows, frame, meta)
+    # slices, stacked: contiguous (n_hits, frame) and (n_hits, n_ch, frame), one copy
+    f_hits = np.stack([force[s:s + frame] for s in rows])
+    r_hits = np.stack([capture.response[0][:, s:s + frame] for s in rows])
+    return capture._derived(force=f_hits, response=r_hits, meta=meta, segmented=True)
+
+
+def _frames(trig, n: int, fs: float, pretrigger_s, frame_s) -> tuple:
+    """Frame starts, frame length, pretrigger (samples) and the dropped hits for triggers
+    ``trig`` in a record of ``n`` samples (the rules of :func:`segment`)."""
     if frame_s is None:
         gap = int(np.min(np.diff(trig))) if trig.size > 1 else n - int(trig[0])
         pre = int(round(min(0.02 * gap, 0.05 * fs))) if pretrigger_s is None else \
@@ -197,45 +223,57 @@ def segment(capture: Capture, *, threshold: float | None = None, pretrigger_s: f
     if frame < 16:
         raise InputError(f"hits are too close together for a frame ({frame} samples)",
                          hint="space the hits further apart or give --frame")
-    rows, starts, dropped = [], [], []
+    rows, dropped = [], []
     for k, t in enumerate(trig):
-        s = int(t) - pre
-        if s < 0:
-            s = 0
+        s = max(int(t) - pre, 0)
         if s + frame > n:
             dropped.append({"hit": k, "start_s": s / fs,
                             "reason": f"record ends {(s + frame - n) / fs:.3g} s before the frame does"})
             continue
         rows.append(s)
-        starts.append(s / fs)
     if not rows:
         raise InputError("no complete hit frame in the record",
                          hint="record longer after the impact, or give a shorter --frame")
-    # slices, stacked: contiguous (n_hits, frame) and (n_hits, n_ch, frame), one copy
-    f_hits = np.stack([force[s:s + frame] for s in rows])
-    r_hits = np.stack([capture.response[0][:, s:s + frame] for s in rows])
-    meta = dict(capture.meta)
-    meta["hit_starts_s"] = starts
-    meta["pretrigger_s"] = pre / fs
-    if dropped:
-        meta["hits_dropped"] = dropped
-    return capture._derived(force=f_hits, response=r_hits, meta=meta, segmented=True)
+    return rows, frame, pre, dropped
 
 
-def _flat_top(x: np.ndarray, limit: float) -> bool:
-    """True when ≥ OVERLOAD_SAMPLES samples sit at the channel's extreme ``limit``."""
-    if limit <= 0:
-        return False
-    return int(np.count_nonzero(np.abs(x) >= limit * (1 - 1e-9))) >= OVERLOAD_SAMPLES
+def _at_extreme(x: np.ndarray, axis=-1):
+    """Extreme |x| along ``axis`` and how many samples sit at it (within 1e-9)."""
+    ext = np.maximum(x.max(axis=axis), -x.min(axis=axis))
+    lim = np.expand_dims(ext * (1 - 1e-9), axis)
+    return ext, np.count_nonzero((x >= lim) | (x <= -lim), axis=axis)
 
 
-def check_hits(capture: Capture, *, force_outlier_factor: float = FORCE_OUTLIER_FACTOR,
+def _hit_stats(f: np.ndarray, r: np.ndarray) -> dict:
+    """Everything the checks need from one hit, in one pass over its samples (so a hit read
+    from disk is read once): pulse, noise, what follows the pulse in either polarity, extremes
+    and how many samples sit at them."""
+    ip, i0, i1, peak = pulse_of(f)
+    width = max(i1 - i0 + 1, 1)
+    after = f[i1 + 1 + width // 2:]
+    f_ext, f_n = _at_extreme(f)
+    r_ext, r_n = _at_extreme(r, axis=-1)
+    edge = lambda i: float(f[i]) if 0 <= i < f.size else float("nan")  # noqa: E731
+    return {"ip": ip, "i0": i0, "i1": i1, "peak": peak, "noise": _noise_rms(f),
+            "after_max": float(after.max()) if after.size else -np.inf,
+            "after_argmax": int(np.argmax(after)) if after.size else 0,
+            "after_min": float(after.min()) if after.size else np.inf,
+            "after_argmin": int(np.argmin(after)) if after.size else 0,
+            "after_start": i1 + 1 + width // 2, "fmax": float(f.max()), "fmin": float(f.min()),
+            "f_ext": float(f_ext), "f_n": int(f_n), "r_ext": r_ext, "r_n": r_n,
+            "edges": (edge(i0 - 1), edge(i0), edge(i1), edge(i1 + 1))}
+
+
+def check_hits(capture, *, force_outlier_factor: float = FORCE_OUTLIER_FACTOR,
                double_hit_level: float = DOUBLE_HIT_LEVEL) -> list:
     """Quality checks of every hit of a segmented capture.
 
+    Each hit is read once (``capture.hit(h)``), so a capture streamed from disk is never held
+    in memory whole.
+
     Parameters
     ----------
-    capture : Capture
+    capture : Capture or SegmentedStream
         Segmented capture (see :func:`segment`).
     force_outlier_factor : float
         A peak force outside ``[median/F, median·F]`` of the other hits is flagged (default 2).
@@ -247,54 +285,44 @@ def check_hits(capture: Capture, *, force_outlier_factor: float = FORCE_OUTLIER_
     list of HitQA
     """
     fs = capture.fs
-    F = capture.force
-    pol = _polarity(F.ravel())
+    stats = [_hit_stats(*capture.hit(h)) for h in range(capture.n_hits)]
+    pol = 1.0 if max(s["fmax"] for s in stats) >= -min(s["fmin"] for s in stats) else -1.0
     starts = capture.meta.get("hit_starts_s") or [i * capture.duration for i in range(capture.n_hits)]
     # channel limits over the whole capture: a flat top at the extreme is clipping
-    f_limit = float(np.max(np.abs(F)))
-    # extremes per hit and channel in one pass; only a hit that reaches the channel's limit can
-    # have a flat top there
-    r_hit = np.maximum(capture.response.max(axis=2), -capture.response.min(axis=2))
-    r_limit = r_hit.max(axis=0)
-    peaks, info = [], []
-    for h in range(capture.n_hits):
-        ip, i0, i1, peak = pulse_of(F[h])
-        peaks.append(peak)
-        info.append((ip, i0, i1, peak))
-    med_all = np.asarray(peaks)
+    f_limit = max(s["f_ext"] for s in stats)
+    r_limit = np.max([s["r_ext"] for s in stats], axis=0)
+    peaks = np.array([s["peak"] for s in stats])
     out = []
-    for h, (ip, i0, i1, peak) in enumerate(info):
+    for h, st in enumerate(stats):
         flags = []
-        f = F[h] * pol
-        noise = _noise_rms(f)
+        ip, i0, i1, peak, noise = st["ip"], st["i0"], st["i1"], st["peak"], st["noise"]
         if peak <= 0 or (noise > 0 and peak < 10 * noise):
             flags.append(f"force barely above noise (peak {peak:.3g} N, noise {noise:.2g} N)")
         # double hit: another pulse after the main one has ended
-        width = max(i1 - i0 + 1, 1)
-        after = f[i1 + 1 + width // 2:] if i1 + 1 + width // 2 < f.size else f[:0]
+        top, arg = ((st["after_max"], st["after_argmax"]) if pol > 0
+                    else (-st["after_min"], st["after_argmin"]))
         level = max(double_hit_level * peak, 5 * noise)
-        if after.size and after.max() > level:
-            j = int(np.argmax(after)) + i1 + 1 + width // 2  # the second pulse's peak
+        if np.isfinite(top) and top > level:
+            j = arg + st["after_start"]  # the second pulse's peak
             flags.append(f"double hit: a second pulse {(j - ip) / fs * 1e3:.1f} ms after the first "
-                         f"({after.max() / peak:.0%} of its peak)")
-        if _flat_top(F[h], f_limit):
+                         f"({top / peak:.0%} of its peak)")
+        if f_limit > 0 and st["f_ext"] >= f_limit * (1 - 1e-9) and st["f_n"] >= OVERLOAD_SAMPLES:
             flags.append("overload on the force channel (flat top at its limit)")
         for c, ch in enumerate(capture.response_channels):
-            if r_hit[h, c] >= r_limit[c] * (1 - 1e-9) and \
-                    _flat_top(capture.response[h, c], float(r_limit[c])):
+            if (r_limit[c] > 0 and st["r_ext"][c] >= r_limit[c] * (1 - 1e-9)
+                    and st["r_n"][c] >= OVERLOAD_SAMPLES):
                 flags.append(f"overload on {ch.name} (flat top at its limit)")
         if capture.n_hits >= 3:
-            others = np.delete(med_all, h)
-            med = float(np.median(others))
+            med = float(np.median(np.delete(peaks, h)))
             if med > 0 and not (med / force_outlier_factor <= peak <= med * force_outlier_factor):
                 flags.append(f"peak force {peak:.3g} N far from the others' median {med:.3g} N")
         # pulse width between interpolated 5 % crossings
         lev = PULSE_LEVEL * peak
-        a = i0 - (f[i0] - lev) / (f[i0] - f[i0 - 1]) if i0 > 0 and f[i0] != f[i0 - 1] else float(i0)
-        b = (i1 + (f[i1] - lev) / (f[i1] - f[i1 + 1]) if i1 < f.size - 1 and f[i1] != f[i1 + 1]
-             else float(i1))
+        before0, at0, at1, after1 = (pol * e for e in st["edges"])
+        a = i0 - (at0 - lev) / (at0 - before0) if i0 > 0 and at0 != before0 else float(i0)
+        b = i1 + (at1 - lev) / (at1 - after1) if np.isfinite(after1) and at1 != after1 else float(i1)
         out.append(HitQA(h, float(starts[h]) if h < len(starts) else h * capture.duration,
-                         i0 / fs, peak, max(b - a, 1.0) / fs, tuple(flags)))
+                         i0 / fs, peak, max(b - a, 1.0) / fs, tuple(flags), (i0, i1)))
     return out
 
 

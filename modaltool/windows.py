@@ -15,7 +15,7 @@ import numpy as np
 from .errors import InputError
 
 __all__ = ["force_window", "exponential_window", "tail_ratio", "choose_tau", "tau_from_end_value",
-           "DECAY_LEVEL"]
+           "decay_stats", "tau_for", "DECAY_LEVEL"]
 
 #: a response whose last 5 % of the frame is above this fraction of its peak has not decayed
 DECAY_LEVEL = 0.01
@@ -108,6 +108,47 @@ def tail_ratio(x: np.ndarray, start: int = 0) -> float:
     return float(math.sqrt(2) * np.sqrt(np.mean(tail ** 2)) / peak)
 
 
+def decay_stats(responses: np.ndarray, start: int) -> tuple:
+    """Tail ratio and tail RMS of every hit and channel (see :func:`tail_ratio`).
+
+    Parameters
+    ----------
+    responses : ndarray, shape (n_hits, n_ch, n)
+    start : int
+        Trigger sample; the peak is taken after it.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Both shape (n_hits, n_ch).
+    """
+    r = np.asarray(responses, float)
+    m = max(8, r.shape[2] // 20)
+    peak = np.maximum(r[:, :, start:].max(axis=2), -r[:, :, start:].min(axis=2))
+    tail_rms = np.sqrt(np.mean(r[:, :, -m:] ** 2, axis=2))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(peak > 0, math.sqrt(2) * tail_rms / np.where(peak > 0, peak, 1), 0.0)
+    return ratio, tail_rms
+
+
+def tau_for(ratio, tail_rms, noise_rms, duration_s: float) -> float | None:
+    """Exponential-window τ from :func:`decay_stats`, or None when every channel has decayed.
+
+    A channel has not decayed when its tail is above 1 % of its peak and above 3 × its noise
+    level; τ brings the worst tail to 0.1 % of its peak, the window ending at no less than 1 %
+    and no more than 50 % (``τ = −T/ln(e_end)``, T from the trigger to the end of the frame).
+    """
+    ratio = np.asarray(ratio, float)
+    ringing = ratio > DECAY_LEVEL
+    if noise_rms is not None:
+        ringing &= np.asarray(tail_rms, float) > 3 * np.asarray(noise_rms, float)[None, :]
+    if not ringing.any():
+        return None
+    worst = float(ratio[ringing].max())
+    end_value = min(max(TARGET_END_LEVEL / worst, 0.01), 0.5)
+    return tau_from_end_value(duration_s, end_value)
+
+
 def choose_tau(responses: np.ndarray, fs: float, start: int, noise_rms=None) -> float | None:
     """Exponential-window τ for responses that have not decayed, or None when they have.
 
@@ -127,17 +168,5 @@ def choose_tau(responses: np.ndarray, fs: float, start: int, noise_rms=None) -> 
         Noise level of each channel (e.g. from the pretrigger), same unit as the responses.
     """
     r = np.asarray(responses, float)
-    m = max(8, r.shape[2] // 20)
-    peak = np.maximum(r[:, :, start:].max(axis=2), -r[:, :, start:].min(axis=2))
-    tail_rms = np.sqrt(np.mean(r[:, :, -m:] ** 2, axis=2))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(peak > 0, math.sqrt(2) * tail_rms / peak, 0.0)
-    ringing = ratio > DECAY_LEVEL
-    if noise_rms is not None:
-        ringing &= tail_rms > 3 * np.asarray(noise_rms, float)[None, :]
-    worst = float(ratio[ringing].max()) if ringing.any() else 0.0
-    if worst == 0.0:
-        return None
-    end_value = min(max(TARGET_END_LEVEL / worst, 0.01), 0.5)
-    T = (r.shape[2] - 1 - start) / fs
-    return tau_from_end_value(T, end_value)
+    ratio, tail = decay_stats(r, start)
+    return tau_for(ratio, tail, noise_rms, (r.shape[2] - 1 - start) / fs)

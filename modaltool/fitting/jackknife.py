@@ -14,6 +14,10 @@ from .select import noise_weights
 __all__ = ["fit_capture", "jackknife_std"]
 
 
+#: at most this many leave-out groups in the jackknife (one hit per group up to this many hits)
+MAX_GROUPS = 10
+
+
 def jackknife_std(values) -> float:
     """Jackknife standard deviation ``sqrt((n−1)/n · Σ(θ_i − θ̄)²)`` of leave-one-out estimates."""
     v = np.asarray(values, float)
@@ -90,20 +94,24 @@ def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, frf_o
     if tau0:
         raw = raw - 1.0 / tau0
     est = []
-    for h in used:
+    # leave one hit out; with many hits, leave one of MAX_GROUPS interleaved groups out
+    # (delete-a-group jackknife: the same estimator of the variance, with the groups as units,
+    # so a long record costs MAX_GROUPS refits, not one per hit)
+    groups = [used[g::MAX_GROUPS] for g in range(min(len(used), MAX_GROUPS))]
+    for group in groups:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             opts = {k: v for k, v in frf_opts.items() if k not in ("keep_all",)}
             if window_tau(frf.processing) and "exp_window" not in opts:
                 opts["exp_window"] = window_tau(frf.processing)  # the same window in every refit
-            frf_i = estimate_frf(seg, estimator=estimator, use_hits=[u for u in used if u != h],
-                                 **opts)
+            frf_i = estimate_frf(seg, estimator=estimator,
+                                 use_hits=[u for u in used if u not in group], **opts)
         lam = _refit_poles(frf_i, model.band, raw)
         tau = window_tau(frf_i.processing)
         if tau:
             lam = lam + 1.0 / tau
         est.append(lam)
-    est = np.array(est)  # (n_hits, n_modes)
+    est = np.array(est)  # (n_groups, n_modes)
     modes = []
     for r, m in enumerate(model.modes):
         fz = np.array([modal_from_pole(p) for p in est[:, r]])
@@ -113,5 +121,5 @@ def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, frf_o
                                  damping_std=jackknife_std(fz[ok, 1])))
         else:
             modes.append(m)
-    meta["fit"] = dict(meta["fit"], jackknife_hits=len(used))
+    meta["fit"] = dict(meta["fit"], jackknife_hits=len(used), jackknife_groups=len(groups))
     return model.with_(modes=tuple(modes), meta=meta)

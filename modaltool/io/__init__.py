@@ -131,8 +131,12 @@ def _writer_format(path, need: str) -> Format:
     return fmt
 
 
+#: a continuous HDF5 capture with more samples than this (bytes as float64) is streamed
+STREAM_BYTES = 1 << 28
+
+
 def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
-                 force_column=None) -> Capture:
+                 force_column=None, stream=None) -> Capture:
     """Read an impact-test capture (HDF5 of DESIGN.md §4.1 or CSV of §4.2).
 
     Parameters
@@ -151,9 +155,14 @@ def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
     force_column : str, optional
         CSV: header of the force column (default: the column named ``force``).
 
+    stream : bool, optional
+        HDF5, continuous record of the standard layout: read it hit by hit from disk
+        (a :class:`~modaltool.stream.StreamCapture`) instead of whole. Default: when its samples
+        take more than 256 MB.
+
     Returns
     -------
-    Capture
+    Capture or StreamCapture
         Samples in SI; ``meta`` has ``source``, ``format``, ``force_point``,
         ``force_direction`` and what else the file said.
 
@@ -170,6 +179,12 @@ def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
     if fmt.read_capture is None:
         raise InputError(f"{fmt.name} files hold no capture", file=path,
                          hint=_known("read_capture"))
+    if fmt.name == "hdf5" and stream is not False:
+        src = _hdf5.open_stream(path, force=force, response=response, fs=fs, fs_attr=fs_attr,
+                                force_column=force_column,
+                                min_bytes=0 if stream else STREAM_BYTES)
+        if src is not None:
+            return src
     with reading(path, f"the {fmt.name} capture"):
         return fmt.read_capture(path, force=force, response=response, fs=fs, fs_attr=fs_attr,
                                 force_column=force_column)
