@@ -27,6 +27,10 @@ OVERLOAD_SAMPLES = 3
 DOUBLE_HIT_LEVEL = 0.1
 #: peak force outside [median / F, median * F] is an outlier
 FORCE_OUTLIER_FACTOR = 2.0
+#: a response ringing in the pretrigger above this fraction of the hit's peak is not at rest
+AT_REST_LEVEL = 0.02
+#: pretrigger samples needed for the at-rest check
+PRE_SAMPLES = 16
 
 
 @dataclass(frozen=True)
@@ -254,6 +258,8 @@ def _hit_stats(f: np.ndarray, r: np.ndarray) -> dict:
     f_ext, f_n = _at_extreme(f)
     r_ext, r_n = _at_extreme(r, axis=-1)
     edge = lambda i: float(f[i]) if 0 <= i < f.size else float("nan")  # noqa: E731
+    pre = r[:, : max(i0 - 2, 0)]
+    pre_rms = np.sqrt(np.mean(pre ** 2, axis=1)) if pre.shape[1] >= PRE_SAMPLES else None
     return {"ip": ip, "i0": i0, "i1": i1, "peak": peak, "noise": _noise_rms(f),
             "after_max": float(after.max()) if after.size else -np.inf,
             "after_argmax": int(np.argmax(after)) if after.size else 0,
@@ -261,7 +267,7 @@ def _hit_stats(f: np.ndarray, r: np.ndarray) -> dict:
             "after_argmin": int(np.argmin(after)) if after.size else 0,
             "after_start": i1 + 1 + width // 2, "fmax": float(f.max()), "fmin": float(f.min()),
             "f_ext": float(f_ext), "f_n": int(f_n), "r_ext": r_ext, "r_n": r_n,
-            "edges": (edge(i0 - 1), edge(i0), edge(i1), edge(i1 + 1))}
+            "edges": (edge(i0 - 1), edge(i0), edge(i1), edge(i1 + 1)), "pre_rms": pre_rms}
 
 
 def check_hits(capture, *, force_outlier_factor: float = FORCE_OUTLIER_FACTOR,
@@ -292,6 +298,9 @@ def check_hits(capture, *, force_outlier_factor: float = FORCE_OUTLIER_FACTOR,
     f_limit = max(s["f_ext"] for s in stats)
     r_limit = np.max([s["r_ext"] for s in stats], axis=0)
     peaks = np.array([s["peak"] for s in stats])
+    # each channel's noise floor: its quietest pretrigger (a record starts at rest)
+    pres = [s["pre_rms"] for s in stats]
+    floor = None if any(p is None for p in pres) else np.min(pres, axis=0)
     out = []
     for h, st in enumerate(stats):
         flags = []
@@ -312,6 +321,14 @@ def check_hits(capture, *, force_outlier_factor: float = FORCE_OUTLIER_FACTOR,
             if (r_limit[c] > 0 and st["r_ext"][c] >= r_limit[c] * (1 - 1e-9)
                     and st["r_n"][c] >= OVERLOAD_SAMPLES):
                 flags.append(f"overload on {ch.name} (flat top at its limit)")
+        if floor is not None:
+            ring = st["pre_rms"] * np.sqrt(2) / np.where(st["r_ext"] > 0, st["r_ext"], np.inf)
+            bad = (ring > AT_REST_LEVEL) & (st["pre_rms"] > 3 * floor)
+            if bad.any():
+                c = int(np.argmax(np.where(bad, ring, 0)))
+                flags.append(f"not at rest at the trigger: {capture.response_channels[c].name} "
+                             f"still rings at {ring[c]:.0%} of the hit's peak (the previous hit "
+                             "has not decayed)")
         if capture.n_hits >= 3:
             med = float(np.median(np.delete(peaks, h)))
             if med > 0 and not (med / force_outlier_factor <= peak <= med * force_outlier_factor):

@@ -102,15 +102,21 @@ class TestHitsAndWindows:
         assert lo == pytest.approx(frf.frequency[0]) and 250 < hi < 375
         assert frf.processing[2]["exponential_tau_s"] is None
 
+    def test_hits_before_the_ring_down_ends_are_rejected(self):
+        # 2 s between hits of a 10 Hz, ζ 0.005 mode: each hit starts while the last still rings
+        cap = simulate(sdof(10.0, 0.005, 2.0), n_hits=3, frame_s=2.0, fs=512.0)
+        with pytest.raises(InputError, match="hit 1: not at rest at the trigger: tcp:"):
+            estimate_frf(cap)
+
     def test_truncated_record_gets_exponential_window(self):
         model = sdof(10.0, 0.005, 2.0)
         cap = simulate(model, n_hits=3, frame_s=2.0, fs=512.0)
-        frf = estimate_frf(cap)
+        frf = estimate_frf(cap, keep_all=True)
         tau = frf.processing[2]["exponential_tau_s"]
         assert tau is not None and 0.1 < tau < 2.0
-        off = estimate_frf(cap, exp_window="off")
+        off = estimate_frf(cap, exp_window="off", keep_all=True)
         assert off.processing[2]["exponential_tau_s"] is None
-        given = estimate_frf(cap, exp_window=0.5)
+        given = estimate_frf(cap, exp_window=0.5, keep_all=True)
         assert given.processing[2]["exponential_tau_s"] == 0.5
 
     def test_short_records_are_presegmented_and_windowed(self):

@@ -111,6 +111,16 @@ class TestChecks:
         assert any("overload on the force" in fl for fl in qa[2].flags)
         assert all(q.ok for i, q in enumerate(qa) if i != 2)
 
+    def test_not_at_rest(self):
+        # the first hit starts at rest; the others while the last one still rings
+        _, qa = prepare_hits(simulate(sdof(8.0, 0.01, 2.0), n_hits=3, frame_s=2.0,
+                                      noise_response=0.004))
+        assert qa[0].ok
+        for q in qa[1:]:
+            m = re.fullmatch(r"not at rest at the trigger: tcp:\+X still rings at (\d+)% of the "
+                             r"hit's peak \(the previous hit has not decayed\)", q.flags[0])
+            assert m and int(m.group(1)) >= 2
+
     def test_force_outlier(self):
         f = np.zeros(6000)
         for k, (s, p) in enumerate(zip((200, 1400, 2600, 3800, 5000), (100, 105, 30, 98, 102))):
