@@ -112,10 +112,10 @@ def _terminate(signum, frame):  # pragma: no cover - exercised by the kill test 
 @click.version_option(__version__, prog_name="modaltool")
 @click.option("--debug", is_flag=True, is_eager=True, help="Show the full traceback on errors.")
 @click.option("--config", type=click.Path(dir_okay=False), envvar="MODALTOOL_CONFIG",
-              callback=_load_lab_config, expose_value=False,
+              callback=_load_lab_config,
               help="Lab configuration (YAML): default options per command; also "
                    "MODALTOOL_CONFIG. Command-line options override it.")
-def main(debug):
+def main(debug, config):
     """Experimental modal analysis and vibration-control design for bump-tested structures.
 
     \b
@@ -298,7 +298,8 @@ def run_files(func, files, *, jobs: int, as_json: bool, status, summary_header, 
             continue
         rows.append(summary_row(o.item, o.value, None))
         if as_json:
-            click.echo(json.dumps(dict(o.value, status="ok"), allow_nan=False))
+            row = {k: v for k, v in o.value.items() if k != "table"}  # the text table
+            click.echo(json.dumps(dict(row, status="ok"), allow_nan=False))
         else:
             click.echo(status(o.value))
     if len(files) > 1 and not as_json:
@@ -453,10 +454,11 @@ def _parse_near(value):
 @frf_options
 @trigger_options
 @layout_options
+@jobs_option
 @json_option
 @handle_errors
 def fit(files, out, out_dir, method, band, n_modes, near, max_order, stab_csv, plot_dir, estimator,
-        exp_window, force_window, keep_all, threshold, pretrigger_s, frame_s, holdoff_s,
+        exp_window, force_window, keep_all, threshold, pretrigger_s, frame_s, holdoff_s, jobs,
         as_json, **layout):
     """Modes of captures or FRF files: frequency, damping, modal mass, shape — automatically.
 
@@ -464,66 +466,59 @@ def fit(files, out, out_dir, method, band, n_modes, near, max_order, stab_csv, p
     is printed; the report is written only with -o (one file) or --out-dir (one report per
     file). Several files: one failing does not stop the others; the exit status is the worst.
     """
-    from pathlib import Path
-
-    from .atomic import atomic_output, check_output_path
-    from .fitting import fit_file
-    from .fitting.files import mode_rows
-    from .fitting.stabilisation import write_stabilisation_csv
-    from .report import write_report
+    from .fitting.files import fit_job
 
     if out and out_dir:
         raise click.UsageError("give -o or --out-dir, not both")
     if (out or stab_csv) and len(files) > 1:
         raise click.UsageError("-o and --stabilisation take one input file; use --out-dir")
-    if out_dir and not Path(out_dir).is_dir():
+    if out_dir and not os.path.isdir(out_dir):
         raise click.UsageError(f"--out-dir {out_dir}: folder does not exist")
     band_t, near_l = _parse_band(band), _parse_near(near)
     frf_opts = {"exp_window": _exp_window(exp_window), "force_window": force_window,
                 "keep_all": keep_all, "threshold": threshold, "pretrigger_s": pretrigger_s,
                 "frame_s": frame_s, "holdoff_s": holdoff_s}
     frf_opts = {k: v for k, v in frf_opts.items() if v is not None}
-    worst, summaries = 0, []
-    for path in files:
-        try:
-            target = out or (str(Path(out_dir) / (Path(path).stem + ".report.yaml"))
-                             if out_dir else None)
-            if target:
-                check_output_path(target, files)
-            if stab_csv:
-                check_output_path(stab_csv, files)
-            model = fit_file(path, method=method, band=band_t, n_modes=n_modes, near=near_l,
-                             max_order=max_order, estimator=estimator, frf_opts=frf_opts,
-                             layout=layout)
-            if target:
-                write_report(model, target, inputs=files)
-            if stab_csv:
-                with atomic_output(stab_csv, inputs=files) as tmp:
-                    write_stabilisation_csv(model.meta["stabilisation"], tmp)
-            if plot_dir:
-                _fit_plots(path, model, plot_dir, estimator=estimator, frf_opts=frf_opts,
-                           layout=layout, inputs=files, quiet=as_json)
-        except ModaltoolError as exc:
-            if len(files) == 1:
-                raise
-            click.echo(f"Error: {exc.with_file(path).message}", err=True)
-            worst = max(worst, exc.exit_status)
+    run_files(fit_job, files, jobs=jobs, as_json=as_json, status=_fit_status,
+              summary_header=["file", "modes", "worst coherence", "fit error", "status"],
+              summary_row=_fit_row, out=out, out_dir=out_dir, inputs=list(files),
+              stab_csv=stab_csv, plot_dir=plot_dir, settings=_settings(),
+              method=method, band=band_t, n_modes=n_modes, near=near_l, max_order=max_order,
+              estimator=estimator, frf_opts=frf_opts, layout=layout)
+
+
+def _settings() -> dict:
+    """The options of the running command as used (for the report), and where each came from."""
+    ctx = click.get_current_context()
+    skip = {"files", "as_json", "jobs", "out", "out_dir", "stab_csv", "plot_dir"}
+    opts, from_config = {}, []
+    for name, value in ctx.params.items():
+        if name in skip:
             continue
-        header, rows, js = mode_rows(model)
-        fm = model.meta["fit"]
-        summary = {"file": str(path), "output": target, "method": model.method,
-                   "band_hz": list(model.band), "fit_error": fm.get("fit_error"), "modes": js}
-        if as_json:
-            summaries.append(summary)
-            continue
-        click.echo(f"{path}: {len(model.modes)} modes, {model.method}, band "
-                   f"{model.band[0]:.4g}-{model.band[1]:.4g} Hz, fit error {fm['fit_error']:.3g}"
-                   + (f" -> {target}" if target else ""))
-        click.echo("\n".join("  " + line for line in _table(rows, header).split("\n")))
-    if as_json:
-        echo_json(summaries[0] if len(files) == 1 and summaries else summaries)
-    if worst:
-        click.get_current_context().exit(worst)
+        opts[name] = list(value) if isinstance(value, tuple) else value
+        if ctx.get_parameter_source(name) == click.core.ParameterSource.DEFAULT_MAP:
+            from_config.append(name)
+    root = ctx.find_root()
+    cfg = root.params.get("config") or os.environ.get("MODALTOOL_CONFIG") if from_config else None
+    return {"command": ctx.info_name, "options": opts, "from_config": sorted(from_config),
+            "config": os.path.basename(cfg) if cfg else None}
+
+
+def _fit_status(d) -> str:
+    lines = [f"{d['file']}: {d['n_modes']} modes, {d['method']}, band {d['band_hz'][0]:.4g}-"
+             f"{d['band_hz'][1]:.4g} Hz, fit error {d['fit_error']:.3g}"
+             + (f" -> {d['output']}" if d["output"] else "")]
+    lines += ["  " + line for line in _table(d["table"]["rows"], d["table"]["header"]).split("\n")]
+    if d["figures"]:
+        lines.append(f"  figures: {', '.join(d['figures'])}")
+    return "\n".join(lines)
+
+
+def _fit_row(path, d, err):
+    if err is not None:
+        return [path, "-", "-", "-", f"error (exit {err.exit_status})"]
+    wc = d.get("worst_coherence")
+    return [path, d["n_modes"], "-" if wc is None else f"{wc:.3f}", f"{d['fit_error']:.3g}", "ok"]
 
 
 # ---- design commands: shaper, tmd, notch, lobes, estimate (design helper) ----------------------

@@ -515,6 +515,7 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
         + (", record truncation at the frame end" if isinstance(spec, tuple) and spec[1]
            is not None else ""),
         "n_clusters": len(clusters),
+        "coherence_in_band": _band_coherence(frf, b),
     }
     stab = diagram.to_dict(clusters, [m.frequency_hz for m in modes])
     step = {"step": "fit", "method": method, "band_hz": fit_meta["band_hz"],
@@ -524,3 +525,13 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
                       lower_residual=res.lower.reshape(n_out, n_in).astype(complex),
                       upper_residual=res.upper.reshape(n_out, n_in).astype(complex),
                       meta={"stabilisation": stab, "fit": fit_meta})
+
+
+def _band_coherence(frf, band) -> dict:
+    """Median coherence over the fitted band of each channel, and the worst of them."""
+    sel = (frf.frequency >= band[0]) & (frf.frequency <= band[1])
+    med = np.median(frf.coherence[..., sel], axis=-1)  # (n_out, n_in)
+    names = [f"{o.name}/{i.name}" if frf.n_in > 1 else o.name
+             for o in frf.outputs for i in frf.inputs]
+    per = {n: float(f"{v:.4g}") for n, v in zip(names, med.ravel())}
+    return {"median_per_channel": per, "worst_median": float(f"{med.min():.4g}")}

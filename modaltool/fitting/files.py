@@ -10,7 +10,7 @@ import numpy as np
 from ..capture import direction_label
 from ..errors import ModaltoolError
 
-__all__ = ["fit_file", "shape_direction", "mode_rows"]
+__all__ = ["fit_file", "fit_job", "shape_direction", "mode_rows"]
 
 
 def _sha256(path) -> str:
@@ -127,3 +127,60 @@ def mode_rows(model) -> tuple:
                        tuple(float(np.sign(x)) if abs(x) == max(map(abs, d)) else 0.0
                              for x in d))})
     return header, rows, js
+
+
+def fit_job(path, *, out=None, out_dir=None, inputs=(), stab_csv=None, plot_dir=None,
+            settings=None, method: str = "lscf", band=None, n_modes=None, near=None,
+            max_order=None, estimator: str = "H1", frf_opts=None, layout=None) -> dict:
+    """``modaltool fit`` for one file: fit, write the report (and the stabilisation CSV and
+    figures when asked), return a JSON-able summary with the mode table.
+
+    Parameters
+    ----------
+    path : path-like
+        Capture or FRF file.
+    out, out_dir : path-like, optional
+        The report, or the folder for ``<stem>.report.yaml``; neither: nothing is written.
+    inputs : sequence of path-like
+        Every input of the run: no output may overwrite one.
+    stab_csv, plot_dir : path-like, optional
+        Stabilisation diagram CSV; folder for the standard figures.
+    settings : dict, optional
+        The options the run used (recorded in the report as ``settings``).
+    method, band, n_modes, near, max_order, estimator, frf_opts, layout
+        As :func:`fit_file`.
+    """
+    from ..atomic import atomic_output, check_output_path
+    from ..pipeline import output_for
+    from ..report import write_report
+    from .stabilisation import write_stabilisation_csv
+
+    inputs = list(inputs) + [path]
+    target = output_for(path, out, out_dir, ".report.yaml")
+    for p in (target, stab_csv):
+        if p is not None:
+            check_output_path(p, inputs)
+    model = fit_file(path, method=method, band=band, n_modes=n_modes, near=near,
+                     max_order=max_order, estimator=estimator, frf_opts=frf_opts, layout=layout)
+    if settings is not None:
+        model = model.with_(meta=dict(model.meta, settings=settings))
+    if target is not None:
+        write_report(model, target, inputs=inputs)
+    if stab_csv:
+        with atomic_output(stab_csv, inputs=inputs) as tmp:
+            write_stabilisation_csv(model.meta["stabilisation"], tmp)
+    figures = []
+    if plot_dir:
+        from ..plots.files import standard_figures
+
+        figures = [str(p) for p in standard_figures(path, model, plot_dir, estimator=estimator,
+                                                    frf_opts=frf_opts, layout=layout,
+                                                    inputs=inputs)]
+    header, rows, js = mode_rows(model)
+    fm = model.meta["fit"]
+    return {"file": str(path), "output": None if target is None else str(target),
+            "method": model.method, "band_hz": list(model.band),
+            "fit_error": fm.get("fit_error"),
+            "worst_coherence": fm.get("coherence_in_band", {}).get("worst_median"),
+            "n_modes": len(model.modes), "modes": js, "figures": figures,
+            "table": {"header": header, "rows": rows}}
