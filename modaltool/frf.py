@@ -320,7 +320,7 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
     trig = min(pulses[h][0] for h in kept)
     # hits in blocks: every transform is one multi-threaded FFT call, memory stays bounded
     # (a capture streamed from disk is read block by block, never whole)
-    block = max(1, int(2 ** 22 // max(1, n * (n_ch + 1))))
+    block = max(1, int(2 ** 21 // max(1, n * (n_ch + 1))))
     blocks = [kept[b0:b0 + block] for b0 in range(0, len(kept), block)]
     if exp_window == "off":
         tau = None
@@ -331,6 +331,7 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
         # quietest hit's: a truncated record rings on into the next hit's pretrigger)
         ratio, tail, pre = [], [], []
         for hits in blocks:
+            x = None
             _, x = _hit_block(seg, hits)
             r, t = decay_stats(x, trig)
             ratio.append(r)
@@ -360,6 +361,7 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
         Gff += np.einsum("hf,hf->f", F.real, F.real) + np.einsum("hf,hf->f", F.imag, F.imag)
         Gxx += np.einsum("hcf,hcf->cf", X.real, X.real) + np.einsum("hcf,hcf->cf", X.imag, X.imag)
         Gfx += np.einsum("hf,hcf->cf", F.conj(), X)
+        del f, x, F, X  # before the next block is read: peak memory stays one block's worth
     k = len(kept)
     Gff, Gxx, Gfx = Gff[1:] / k, Gxx[:, 1:] / k, Gfx[:, 1:] / k
     freq = np.fft.rfftfreq(n, 1 / fs)[1:]

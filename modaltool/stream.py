@@ -17,7 +17,7 @@ from .errors import InputError
 __all__ = ["StreamCapture", "SegmentedStream", "CHUNK"]
 
 #: samples per chunk when scanning a continuous record
-CHUNK = 1 << 20
+CHUNK = 1 << 19
 
 
 class StreamCapture:
@@ -34,19 +34,22 @@ class StreamCapture:
     meta : dict
     reader : callable
         ``reader(start, stop) -> (force (m,), response (n_ch, m))`` in SI units.
+    force_reader : callable, optional
+        ``force_reader(start, stop) -> force (m,)``, for scans of the force alone.
     """
 
     segmented = False
     n_hits = 1
 
     def __init__(self, fs: float, n_samples: int, force_channel, response_channels, meta: dict,
-                 reader: Callable):
+                 reader: Callable, force_reader: Callable | None = None):
         self.fs = float(fs)
         self.n_samples = int(n_samples)
         self.force_channel = force_channel
         self.response_channels = tuple(response_channels)
         self.meta = dict(meta)
         self._reader = reader
+        self._force_reader = force_reader
         if self.n_samples < 16:
             raise InputError(f"too few samples ({self.n_samples})",
                              hint="a hit needs at least 16 samples")
@@ -83,6 +86,13 @@ class StreamCapture:
         (default :data:`CHUNK`)."""
         size = CHUNK if size is None else int(size)
         for a in range(0, self.n_samples, size):
+            if force_only and self._force_reader is not None:
+                f = np.asarray(self._force_reader(a, min(a + size, self.n_samples)), float)
+                if not np.all(np.isfinite(f)):
+                    raise InputError(f"force holds NaN or inf (near sample {a})",
+                                     hint="remove or repair the bad samples")
+                yield a, f, None
+                continue
             f, r = self.read(a, a + size)
             yield a, f, (None if force_only else r)
 

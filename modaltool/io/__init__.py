@@ -132,7 +132,7 @@ def _writer_format(path, need: str) -> Format:
 
 
 #: a continuous HDF5 capture with more samples than this (bytes as float64) is streamed
-STREAM_BYTES = 1 << 28
+STREAM_BYTES = 1 << 26
 
 
 def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
@@ -158,7 +158,7 @@ def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
     stream : bool, optional
         HDF5, continuous record of the standard layout: read it hit by hit from disk
         (a :class:`~modaltool.stream.StreamCapture`) instead of whole. Default: when its samples
-        take more than 256 MB.
+        take more than 64 MB.
 
     Returns
     -------

@@ -684,8 +684,16 @@ def open_stream(path, *, force=None, response=None, fs=None, fs_attr=None, force
 
     def reader(a, b):
         with reading(path, "the HDF5 capture"), _open(path) as h:
-            fx = np.asarray(h[f_name][a:b], dtype=np.float64) * f_factor
-            rx = np.asarray(h[r_name][:, a:b], dtype=np.float64) * r_factor[:, None]
+            fx = h[f_name][a:b].astype(np.float64)
+            rx = h[r_name][:, a:b].astype(np.float64)
+        fx *= f_factor
+        rx *= r_factor[:, None]
         return fx, rx
 
-    return StreamCapture(rate, n, fchan, tuple(chans), meta, reader)
+    def force_reader(a, b):
+        with reading(path, "the HDF5 capture"), _open(path) as h:
+            fx = h[f_name][a:b].astype(np.float64)
+        fx *= f_factor
+        return fx
+
+    return StreamCapture(rate, n, fchan, tuple(chans), meta, reader, force_reader)

@@ -1,0 +1,170 @@
+"""Scale benchmark: time and peak memory as records get longer, and fits get bigger.
+
+    python benchmarks/bench_scale.py [--quick]
+
+1. Continuous HDF5 captures of 4 channels (force + tri-axial) at 51.2 kHz, float32, a hammer hit
+   every 10 s, 75 s, 300 s and 1200 s long (1x, 4x, 16x; the last is about 1 GB): wall time and
+   peak RSS of `modaltool frf` and `modaltool fit` on each, as separate processes.
+2. `fit_modes` on synthetic FRF sets with more outputs, more lines and higher model orders.
+3. `modaltool --help` wall time beside `python -c pass`.
+
+--quick runs 1x and 4x only (for a smoke test). Files are made in a temporary folder and removed.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+FS = 51200.0
+SPACING_S = 10.0
+BASE_S = 75.0
+
+
+def model():
+    from modaltool.capture import Channel
+    from modaltool.modal import ModalModel, Mode
+
+    outs = tuple(Channel.from_name(n, "acceleration") for n in ("tcp:+X", "tcp:+Y", "tcp:+Z"))
+    return ModalModel([Mode(15.0, 0.05, shape=[0.3, 0.1, 0.05]),
+                       Mode(23.5, 0.03, shape=[0.05, 0.28, 0.1]),
+                       Mode(41.0, 0.02, shape=[0.22, -0.06, 0.2]),
+                       Mode(78.0, 0.015, shape=[0.1, 0.12, -0.25])],
+                      outs, (Channel("", "tcp", "+X", "force"),))
+
+
+def write_big(path: Path, seconds: float, seed: int = 0) -> int:
+    """A continuous capture made of one simulated hit repeated (each with its own noise and
+    force level), written hit by hit so that making it needs little memory."""
+    import h5py
+
+    from modaltool.synth import simulate
+
+    one = simulate(model(), n_hits=1, fs=FS, frame_s=SPACING_S, lead_s=0.5)
+    gap = int(SPACING_S * FS)
+    f1, r1 = one.force[0, :gap], one.response[0][:, :gap]
+    n_hits = int(seconds // SPACING_S)
+    tail = int(round((seconds - n_hits * SPACING_S) * FS))
+    n = n_hits * gap + tail
+    rng = np.random.default_rng(seed)
+    with h5py.File(path, "w") as h:
+        h.attrs["sample_rate"] = FS
+        fd = h.create_dataset("force", (n,), dtype="f4", chunks=(1 << 16,))
+        rd = h.create_dataset("response", (3, n), dtype="f4", chunks=(3, 1 << 16))
+        fd.attrs["unit"] = "N"
+        fd.attrs["point"] = "tcp"
+        fd.attrs["direction"] = "+X"
+        rd.attrs["unit"] = "m/s^2"
+        rd.attrs["channels"] = ["tcp:+X", "tcp:+Y", "tcp:+Z"]
+        for k in range(n_hits):
+            a = 1 + 0.05 * rng.uniform(-1, 1)
+            fd[k * gap:(k + 1) * gap] = a * f1 + 0.05 * rng.standard_normal(gap)
+            rd[:, k * gap:(k + 1) * gap] = a * r1 + 0.004 * rng.standard_normal((3, gap))
+        if tail:
+            fd[n_hits * gap:] = 0.05 * rng.standard_normal(tail)
+            rd[:, n_hits * gap:] = 0.004 * rng.standard_normal((3, tail))
+    return n_hits
+
+
+def measure(argv) -> tuple:
+    """Wall time (s) and peak RSS (MB) of a command, run as its own process."""
+    t = time.perf_counter()
+    p = subprocess.run(["/usr/bin/time", "-f", "%M", *argv], capture_output=True, text=True)
+    dt = time.perf_counter() - t
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(argv)} failed: {p.stderr.strip().splitlines()[-3:]}")
+    rss_kb = int(p.stderr.strip().splitlines()[-1])
+    return dt, rss_kb / 1024
+
+
+def modaltool_cmd() -> list:
+    exe = shutil.which("modaltool")
+    return [exe] if exe else [sys.executable, "-m", "modaltool"]
+
+
+def records(quick: bool) -> None:
+    print("## Long records (4 channels, 51.2 kHz, float32, a hit every 10 s)\n")
+    print("| record | file MB | hits | frf s | frf peak RSS MB | fit s | fit peak RSS MB |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    factors = (1, 4) if quick else (1, 4, 16)
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in factors:
+            path = Path(tmp) / f"rec{k}.h5"
+            n_hits = write_big(path, BASE_S * k)
+            mb = path.stat().st_size / 2 ** 20
+            t_frf, m_frf = measure(modaltool_cmd() + ["frf", str(path), "-o",
+                                                      str(Path(tmp) / f"f{k}.h5")])
+            t_fit, m_fit = measure(modaltool_cmd() + ["fit", str(path), "-o",
+                                                      str(Path(tmp) / f"r{k}.yaml")])
+            print(f"| {k}x ({BASE_S * k:g} s) | {mb:.0f} | {n_hits} | {t_frf:.1f} | {m_frf:.0f} "
+                  f"| {t_fit:.1f} | {m_fit:.0f} |", flush=True)
+            path.unlink()
+
+
+def fits(quick: bool) -> None:
+    import warnings
+
+    from modaltool.capture import Channel
+    from modaltool.fitting import fit_modes
+    from modaltool.frf import FRFSet
+    from modaltool.modal import ModalModel, Mode, synthesize
+
+    print("\n## Fit size (synthetic FRFs, 6 modes 18-380 Hz, 40 dB SNR)\n")
+    print("| outputs | lines | max order | fit s |")
+    print("|---:|---:|---:|---:|")
+    rng = np.random.default_rng(1)
+    freqs = [18, 62, 145, 190, 260, 380]
+    cases = [(3, 2000, None), (12, 2000, None), (48, 2000, None), (12, 8000, None),
+             (12, 32000, None), (12, 2000, 60), (12, 2000, 120)]
+    if quick:
+        cases = cases[:2]
+    for n_out, n_lines, order in cases:
+        outs = tuple(Channel.from_name(f"p{i}:+Z", "acceleration") for i in range(n_out))
+        shapes = rng.normal(size=(len(freqs), n_out))
+        shapes[:, 0] = np.abs(shapes[:, 0]) + 0.5
+        m = ModalModel([Mode(f, 0.01 + 0.005 * i, shape=shapes[i]) for i, f in enumerate(freqs)],
+                       outs, (Channel("", "p0", "+Z", "force"),))
+        f = np.linspace(500 / n_lines, 500, n_lines)
+        H = synthesize(m, f)
+        rms = np.sqrt(np.mean(np.abs(H) ** 2, axis=-1, keepdims=True))
+        H = H + 0.01 * rms * (rng.normal(size=H.shape) + 1j * rng.normal(size=H.shape)) / np.sqrt(2)
+        frf = FRFSet(f, H, None, outs, m.inputs)
+        t = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fit_modes(frf, max_order=order)
+        print(f"| {n_out} | {n_lines} | {order or 'auto'} | {time.perf_counter() - t:.2f} |",
+              flush=True)
+
+
+def startup() -> None:
+    print("\n## Start-up\n")
+    print("| command | wall s (best of 5) |")
+    print("|---|---:|")
+    for label, argv in (("python -c pass", [sys.executable, "-c", "pass"]),
+                        ("modaltool --help", modaltool_cmd() + ["--help"])):
+        best = min(measure(argv)[0] for _ in range(5))
+        print(f"| `{label}` | {best:.3f} |")
+
+
+def main(argv) -> int:
+    quick = "--quick" in argv
+    cpu = next((line.split(":", 1)[1].strip() for line in
+                Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")),
+               "unknown CPU")
+    print(f"machine: {cpu}, {os.cpu_count()} cores, Python {sys.version.split()[0]}\n")
+    startup()
+    print()
+    records(quick)
+    fits(quick)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
