@@ -521,6 +521,30 @@ def _fit_row(path, d, err):
     return [path, d["n_modes"], "-" if wc is None else f"{wc:.3f}", f"{d['fit_error']:.3g}", "ok"]
 
 
+def lobes_options(func):
+    """Cutting and spindle options shared by ``lobes`` and ``plot lobes``."""
+    opts = [
+        click.option("--kf", type=float, metavar="N_PER_M2",
+                     help="Cutting coefficient (oriented model), N/m²."),
+        click.option("--flutes", type=int, default=1, show_default=True, help="Number of teeth."),
+        click.option("--model", type=click.Choice(["oriented", "milling"]), default="oriented",
+                     show_default=True, help="Oriented (1-D) or Altintas–Budak milling model."),
+        click.option("--kt", type=float, metavar="N_PER_M2",
+                     help="Tangential cutting coefficient (milling), N/m²."),
+        click.option("--kr", type=float, default=0.3, show_default=True,
+                     help="Radial/tangential ratio (milling)."),
+        click.option("--radial-immersion", type=float, default=1.0, show_default=True,
+                     help="a_e/D (1 = slotting), milling."),
+        click.option("--up/--down", "up", default=False, help="Up or down milling (default down)."),
+        click.option("--y", "y_source", type=click.Path(dir_okay=False), metavar="FILE",
+                     help="Report or FRF file for the y direction (milling; default: same as x)."),
+        click.option("--rpm", metavar="MIN:MAX", help="Spindle-speed range, rpm."),
+    ]
+    for o in reversed(opts):
+        func = o(func)
+    return func
+
+
 # ---- design commands: shaper, tmd, notch, lobes, estimate (design helper) ----------------------
 
 def _range_opt(value, what):
@@ -692,17 +716,7 @@ def _lobes_source(path):
 
 @main.command()
 @click.argument("source", type=click.Path(dir_okay=False), metavar="REPORT|FRF.h5")
-@click.option("--kf", type=float, metavar="N_PER_M2", help="Cutting coefficient (oriented model), N/m².")
-@click.option("--flutes", type=int, default=1, show_default=True, help="Number of teeth.")
-@click.option("--model", type=click.Choice(["oriented", "milling"]), default="oriented", show_default=True)
-@click.option("--kt", type=float, metavar="N_PER_M2", help="Tangential cutting coefficient (milling), N/m².")
-@click.option("--kr", type=float, default=0.3, show_default=True, help="Radial/tangential ratio (milling).")
-@click.option("--radial-immersion", type=float, default=1.0, show_default=True,
-              help="a_e/D (1 = slotting), milling.")
-@click.option("--up/--down", "up", default=False, help="Up or down milling (default down).")
-@click.option("--y", "y_source", type=click.Path(dir_okay=False), metavar="FILE",
-              help="Report or FRF file for the y direction (milling; default: same as x).")
-@click.option("--rpm", metavar="MIN:MAX", help="Spindle-speed range, rpm.")
+@lobes_options
 @click.option("--csv", "csv_out", type=click.Path(dir_okay=False), help="Write the lobes as CSV.")
 @click.option("-o", "--output", "out", type=click.Path(dir_okay=False), help="Write the result as YAML.")
 @json_option
@@ -1037,17 +1051,7 @@ def plot_tmd_cmd(report, out, dpi, size, masses, ratios, methods, mode, modal_ma
 @plot.command("lobes")
 @click.argument("source", type=click.Path(dir_okay=False), metavar="REPORT|FRF.h5")
 @figure_options
-@click.option("--kf", type=float, metavar="N_PER_M2", help="Cutting coefficient (oriented model), N/m².")
-@click.option("--flutes", type=int, default=1, show_default=True, help="Number of teeth.")
-@click.option("--model", type=click.Choice(["oriented", "milling"]), default="oriented", show_default=True)
-@click.option("--kt", type=float, metavar="N_PER_M2", help="Tangential cutting coefficient (milling), N/m².")
-@click.option("--kr", type=float, default=0.3, show_default=True, help="Radial/tangential ratio (milling).")
-@click.option("--radial-immersion", type=float, default=1.0, show_default=True,
-              help="a_e/D (1 = slotting), milling.")
-@click.option("--up/--down", "up", default=False, help="Up or down milling (default down).")
-@click.option("--y", "y_source", type=click.Path(dir_okay=False), metavar="FILE",
-              help="Report or FRF file for the y direction (milling).")
-@click.option("--rpm", metavar="MIN:MAX", help="Spindle-speed range, rpm.")
+@lobes_options
 @click.option("--max-depth", "max_depth_mm", type=float, metavar="MM", help="Top of the depth axis, mm.")
 @json_option
 @handle_errors

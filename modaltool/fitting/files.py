@@ -13,14 +13,6 @@ from ..errors import ModaltoolError
 __all__ = ["fit_file", "fit_job", "shape_direction", "mode_rows"]
 
 
-def _sha256(path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def fit_file(path, *, method: str = "lscf", band=None, n_modes=None, near=None, max_order=None,
              estimator: str = "H1", frf_opts=None, layout=None):
     """Modes of a capture or FRF file.
@@ -52,6 +44,7 @@ def fit_file(path, *, method: str = "lscf", band=None, n_modes=None, near=None, 
         Naming the file.
     """
     from ..io import file_kind, read_capture, read_frf
+    from ..pipeline import file_sha256
     from . import fit_capture, fit_modes
 
     fit_opts = dict(method=method, band=band, n_modes=n_modes, near=near, max_order=max_order)
@@ -66,7 +59,7 @@ def fit_file(path, *, method: str = "lscf", band=None, n_modes=None, near=None, 
     except ModaltoolError as exc:
         raise exc.with_file(path)
     meta = dict(model.meta)
-    meta["source"] = {"path": Path(path).name, "sha256": _sha256(path)}
+    meta["source"] = {"path": Path(path).name, "sha256": file_sha256(path)}
     meta.setdefault("input_kind", kind)
     return model.with_(meta=meta)
 
