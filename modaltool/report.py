@@ -181,7 +181,14 @@ def _dumper():
         flow = all(not isinstance(v, (list, dict)) for v in data)
         return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
 
+    def _str(dumper, data):
+        # YAML reads NEL, LS and PS as line breaks, which a plain or single-quoted scalar folds
+        # away: only a double-quoted scalar (escapes \N, \L, \P) keeps them
+        style = '"' if any(c in data for c in "\x85\u2028\u2029") else None
+        return dumper.represent_scalar("tag:yaml.org,2002:str", data, style=style)
+
     _Dumper.add_representer(list, _list)
+    _Dumper.add_representer(str, _str)
     return _Dumper
 
 

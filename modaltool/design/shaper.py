@@ -137,7 +137,9 @@ def _umzv(f, z):
         return [np.sum(c * np.cos(wd * t)), np.sum(c * np.sin(wd * t))]
 
     sol, info, ok, _ = fsolve(eq, [1 / (6 * f), 1 / (3 * f)], full_output=True, xtol=1e-14)
-    if ok != 1 or not 0 < sol[0] < sol[1]:
+    # judge by the residual: at the solution fsolve often reports ier=3 (xtol 1e-14 cannot be
+    # improved on), which is convergence, not failure
+    if not (0 < sol[0] < sol[1] and np.max(np.abs(eq(sol))) < 1e-9):
         raise FitError(f"no UM-ZV shaper for {f:g} Hz, ζ {z:g}", hint="use a positive shaper")
     # damped UM-ZV: scale so ΣA = 1 with the ±1 pattern
     return A / A.sum(), np.array([0.0, sol[0], sol[1]])

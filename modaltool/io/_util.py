@@ -5,6 +5,7 @@ import contextlib
 import json
 import math
 import re
+import struct
 
 import numpy as np
 
@@ -34,14 +35,17 @@ def reading(path, what: str):
     with the first line of its text.
     """
     try:
-        yield
+        # values that overflow on conversion to SI become inf, which the Capture and FRFSet
+        # checks then refuse in one line; no numpy RuntimeWarning on the way
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            yield
     except ModaltoolError as exc:
         raise exc.with_file(path) from None
     except MemoryError:
         raise InputError(f"{what} does not fit in memory", file=path,
                          hint="split the record into smaller files") from None
     except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError,
-            RuntimeError, UnicodeError, OverflowError) as exc:
+            RuntimeError, UnicodeError, ArithmeticError, EOFError, struct.error) as exc:
         raise InputError(f"cannot read {what}: {one_line(exc)}", file=path,
                          hint="check that the file is complete and of the documented layout"
                          ) from exc
