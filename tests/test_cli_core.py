@@ -186,11 +186,32 @@ BAD_CAPTURES = {
 }
 
 
-@pytest.mark.parametrize("name", sorted(BAD_CAPTURES))
+def _h5(path, *, rate=True, n_force=400, response=True):
+    import h5py
+
+    with h5py.File(path, "w") as f:
+        if rate:
+            f.attrs["sample_rate"] = 100.0
+        x = np.zeros(n_force)
+        x[50] = 10.0
+        f["force"] = x
+        if response:
+            f["response"] = np.zeros((1, 400))
+            f["response"].attrs["channels"] = ["tcp:+X"]
+
+
+BAD_H5 = {"norate.h5": dict(rate=False), "lengths.h5": dict(n_force=300),
+          "noresponse.h5": dict(response=False)}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_CAPTURES) + sorted(BAD_H5))
 @pytest.mark.parametrize("command", ["info", "frf"])
 def test_bad_capture_one_line_exit_2(tmp_path, name, command):
     p = tmp_path / name
-    p.write_bytes(BAD_CAPTURES[name])
+    if name in BAD_H5:
+        _h5(p, **BAD_H5[name])
+    else:
+        p.write_bytes(BAD_CAPTURES[name])
     out = tmp_path / "out.h5"
     args = [command, p] + (["-o", out] if command == "frf" else [])
     r = run(*args)
