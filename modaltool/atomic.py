@@ -12,7 +12,7 @@ from pathlib import Path
 
 from .errors import InputError
 
-__all__ = ["atomic_output", "check_output_path"]
+__all__ = ["atomic_output", "check_output_path", "check_distinct_outputs"]
 
 
 def check_output_path(out, inputs=()) -> Path:
@@ -74,3 +74,28 @@ def atomic_output(out, inputs=()):
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+def check_distinct_outputs(outputs) -> None:
+    """Refuse a run in which two outputs are the same file (the second would overwrite the first).
+
+    Parameters
+    ----------
+    outputs : iterable of (path-like or None, str)
+        Each output path with what writes it (``"the FRFs of a/x.h5"``, ``"--csv"``); ``None``
+        paths are skipped.
+
+    Raises
+    ------
+    InputError
+        Naming the file and both writers, before anything is written.
+    """
+    seen: dict = {}
+    for path, label in outputs:
+        if path is None or path == "":
+            continue
+        key = Path(path).resolve()
+        if key in seen:
+            raise InputError(f"{seen[key]} and {label} would both be written to this file",
+                             file=path, hint="give each output its own path")
+        seen[key] = label

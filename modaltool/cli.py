@@ -309,6 +309,16 @@ def run_files(func, files, *, jobs: int, as_json: bool, status, summary_header, 
         click.get_current_context().exit(worst)
 
 
+def _distinct_outputs(files, out, out_dir, suffix, what, extra=()) -> None:
+    """Refuse a run where two outputs are one file (two inputs with the same stem in
+    --out-dir, or -o and --stabilisation alike) before anything is computed or written."""
+    from .atomic import check_distinct_outputs
+    from .pipeline import output_for
+
+    check_distinct_outputs([(output_for(f, out, out_dir, suffix), f"{what} {f}") for f in files]
+                           + list(extra))
+
+
 def _frf_status(d) -> str:
     lines = [f"{d['file']}: wrote {d['output']}: {len(d['outputs'])} outputs x {len(d['inputs'])} "
              f"input, {d['n_lines']} lines {d['band_hz'][0]:.4g}-{d['band_hz'][1]:.4g} Hz, "
@@ -360,6 +370,7 @@ def frf(files, out, out_dir, form, estimator, exp_window, force_window, keep_all
         raise click.UsageError("-o takes one input file; use --out-dir for several")
     if out_dir and not os.path.isdir(out_dir):
         raise click.UsageError(f"--out-dir {out_dir}: folder does not exist")
+    _distinct_outputs(files, out, out_dir, ".frf.h5", "the FRFs of")
     run_files(frf_job, files, jobs=jobs, as_json=as_json, status=_frf_status,
               summary_header=["file", "hits used", "rejected", "min coherence", "status"],
               summary_row=_frf_row, out=out, out_dir=out_dir, inputs=list(files),
@@ -474,6 +485,8 @@ def fit(files, out, out_dir, method, band, n_modes, near, max_order, stab_csv, p
         raise click.UsageError("-o and --stabilisation take one input file; use --out-dir")
     if out_dir and not os.path.isdir(out_dir):
         raise click.UsageError(f"--out-dir {out_dir}: folder does not exist")
+    _distinct_outputs(files, out, out_dir, ".report.yaml", "the report of",
+                      extra=[(stab_csv, "the stabilisation diagram")])
     band_t, near_l = _parse_band(band), _parse_near(near)
     frf_opts = {"exp_window": _exp_window(exp_window), "force_window": force_window,
                 "keep_all": keep_all, "threshold": threshold, "pretrigger_s": pretrigger_s,
@@ -641,6 +654,9 @@ def shaper(reports, stype, negative, modes, vtol, band, spread, servo_period, ap
 
         if not out:
             raise InputError("--apply needs -o SHAPED.csv", file=apply_path)
+        from .atomic import check_output_path
+
+        check_output_path(out, list(reports) + [apply_path])
         info = shape_trajectory_file(design.shaper, apply_path, out)
         d = design.to_dict()
         d["applied"] = info
@@ -728,6 +744,12 @@ def lobes(source, kf, flutes, model, kt, kr, radial_immersion, up, y_source, rpm
     from .design.tables import lobes_table
 
     inputs = [source] + ([y_source] if y_source else [])
+    from .atomic import check_distinct_outputs, check_output_path
+
+    check_distinct_outputs([(csv_out, "--csv"), (out, "-o")])
+    for o in (csv_out, out):  # both refused before either is written
+        if o:
+            check_output_path(o, inputs)
     r = stability_lobes(_lobes_source(source), kf=kf, flutes=flutes, model=model, kt=kt, kr=kr,
                         radial_immersion=radial_immersion, milling="up" if up else "down",
                         rpm=_range_opt(rpm, "--rpm"),

@@ -194,10 +194,14 @@ def write_capture(capture: Capture, path) -> None:
     """Write ``capture`` in the format of the path's suffix (``.h5``/``.hdf5`` or ``.csv``).
 
     ``read_capture(path)`` gives back the same samples bit for bit, the same channels, units
-    and sample rate (see the format modules for what of ``meta`` each keeps).
+    and sample rate (see the format modules for what of ``meta`` each keeps). The file is
+    written atomically (temporary file beside it, then rename).
     """
+    from ..atomic import atomic_output
+
     fmt = _writer_format(path, "write_capture")
-    fmt.write_capture(capture, path)
+    with atomic_output(path) as tmp:  # a failed write leaves the old file or nothing
+        fmt.write_capture(capture, tmp)
 
 
 def read_frf(path):
@@ -221,8 +225,11 @@ def read_frf(path):
 
 def write_frf(frfset, path) -> None:
     """Write an FRF set in the format of the path's suffix (HDF5, DESIGN.md §4.3)."""
+    from ..atomic import atomic_output
+
     fmt = _writer_format(path, "write_frf")
-    fmt.write_frf(frfset, path)
+    with atomic_output(path) as tmp:  # a failed write leaves the old file or nothing
+        fmt.write_frf(frfset, tmp)
 
 
 def file_kind(path) -> Literal["capture", "frf"]:
