@@ -27,7 +27,7 @@ N_HITS, N_CH, N = 10, 3, 2 ** 16
 FS = 8192.0
 
 
-def best(fn, repeat=5):
+def best(fn, repeat=15):
     times = []
     for _ in range(repeat):
         t = time.perf_counter()

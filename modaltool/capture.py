@@ -20,7 +20,17 @@ _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
 
 def readonly(a, dtype=None) -> np.ndarray:
-    """Return a read-only copy of ``a`` (a view is never shared with the caller)."""
+    """Return a read-only copy of ``a`` (a view is never shared with the caller).
+
+    An array that is read-only already, and whose memory nothing can write to (it owns it, or
+    its base is read-only too), is returned as it is: nobody can change it, so sharing is safe
+    and saves a copy (readers hand over their fresh arrays this way).
+    """
+    if (isinstance(a, np.ndarray) and not a.flags.writeable
+            and (dtype is None or a.dtype == np.dtype(dtype))
+            and (a.base is None or (isinstance(a.base, np.ndarray) and not a.base.flags.writeable
+                                    and a.base.base is None))):
+        return a
     out = np.array(a, dtype=dtype, copy=True)
     out.setflags(write=False)
     return out

@@ -78,7 +78,7 @@ def _polarity(force: np.ndarray) -> float:
     return 1.0 if force.max() >= -force.min() else -1.0
 
 
-def _noise_rms(x: np.ndarray, pairs: int = 16384) -> float:
+def _noise_rms(x: np.ndarray, pairs: int = 4096) -> float:
     """Robust noise level of a record: MAD of first differences / √2 (pulses barely move it),
     from at most ``pairs`` adjacent-sample pairs spread over the record."""
     if x.size < 4:
@@ -255,8 +255,10 @@ def _hit_stats(f: np.ndarray, r: np.ndarray) -> dict:
     ip, i0, i1, peak = pulse_of(f)
     width = max(i1 - i0 + 1, 1)
     after = f[i1 + 1 + width // 2:]
-    f_ext, f_n = _at_extreme(f)
-    r_ext, r_n = _at_extreme(r, axis=-1)
+    # extremes only: how many samples sit at them is counted later, for the few hits that
+    # reach their channel's limit (a flat top there is an overload)
+    f_ext = max(float(f.max()), -float(f.min()))
+    r_ext = np.maximum(r.max(axis=-1), -r.min(axis=-1))
     edge = lambda i: float(f[i]) if 0 <= i < f.size else float("nan")  # noqa: E731
     pre = r[:, : max(i0 - 2, 0)]
     pre_rms = np.sqrt(np.mean(pre ** 2, axis=1)) if pre.shape[1] >= PRE_SAMPLES else None
@@ -266,7 +268,7 @@ def _hit_stats(f: np.ndarray, r: np.ndarray) -> dict:
             "after_min": float(after.min()) if after.size else np.inf,
             "after_argmin": int(np.argmin(after)) if after.size else 0,
             "after_start": i1 + 1 + width // 2, "fmax": float(f.max()), "fmin": float(f.min()),
-            "f_ext": float(f_ext), "f_n": int(f_n), "r_ext": r_ext, "r_n": r_n,
+            "f_ext": f_ext, "r_ext": r_ext,
             "edges": (edge(i0 - 1), edge(i0), edge(i1), edge(i1 + 1)), "pre_rms": pre_rms}
 
 
@@ -315,12 +317,16 @@ def check_hits(capture, *, force_outlier_factor: float = FORCE_OUTLIER_FACTOR,
             j = arg + st["after_start"]  # the second pulse's peak
             flags.append(f"double hit: a second pulse {(j - ip) / fs * 1e3:.1f} ms after the first "
                          f"({top / peak:.0%} of its peak)")
-        if f_limit > 0 and st["f_ext"] >= f_limit * (1 - 1e-9) and st["f_n"] >= OVERLOAD_SAMPLES:
-            flags.append("overload on the force channel (flat top at its limit)")
-        for c, ch in enumerate(capture.response_channels):
-            if (r_limit[c] > 0 and st["r_ext"][c] >= r_limit[c] * (1 - 1e-9)
-                    and st["r_n"][c] >= OVERLOAD_SAMPLES):
-                flags.append(f"overload on {ch.name} (flat top at its limit)")
+        at_f = f_limit > 0 and st["f_ext"] >= f_limit * (1 - 1e-9)
+        at_r = (r_limit > 0) & (st["r_ext"] >= r_limit * (1 - 1e-9))
+        if at_f or at_r.any():
+            fh, rh = capture.hit(h)
+            if at_f and _at_extreme(fh)[1] >= OVERLOAD_SAMPLES:
+                flags.append("overload on the force channel (flat top at its limit)")
+            counts = _at_extreme(rh, axis=-1)[1]
+            for c, ch in enumerate(capture.response_channels):
+                if at_r[c] and counts[c] >= OVERLOAD_SAMPLES:
+                    flags.append(f"overload on {ch.name} (flat top at its limit)")
         if floor is not None:
             ring = st["pre_rms"] * np.sqrt(2) / np.where(st["r_ext"] > 0, st["r_ext"], np.inf)
             bad = (ring > AT_REST_LEVEL) & (st["pre_rms"] > 3 * floor)

@@ -163,6 +163,8 @@ def to_si(values, unit: str | None, *, default: str, sensitivity: str | None = N
                              hint="give the sensitivity, e.g. '2.25 mV/N'")
         q, s = parse_sensitivity(sensitivity)
         return x * (f / s), q
+    if f == 1.0:
+        return x, q  # already SI: no copy
     return x * f, q
 
 

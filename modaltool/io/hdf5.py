@@ -290,7 +290,9 @@ def _read_multichannel(ds, x, force_ndim):
         chans.append(_channel(name, q, shown, s, points[i] if exact else None,
                               directions[i] if exact else None))
         out.append(xi)
-    return [ds], np.stack(out, axis=-2), chans
+    # already SI (no channel rescaled): the array read is the result, no second copy
+    same = all(np.shares_memory(o, x) for o in out) and x.dtype == np.float64
+    return [ds], (x if same else np.stack(out, axis=-2)), chans
 
 
 def _channel(name, quantity, unit, sensitivity, point=None, direction=None):
@@ -425,6 +427,9 @@ def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
         segmented = fx.ndim == 2
         meta.update(source=str(path), format="hdf5", force_point=fchan.point,
                     force_direction=list(fchan.direction))
+        for a in (fx, rx):  # fresh arrays of ours: handed over read-only, not copied again
+            if a.base is None:
+                a.setflags(write=False)
         return Capture(rate, fx, rx, fchan, tuple(chans), meta, segmented)
 
 
