@@ -192,6 +192,23 @@ def _dumper():
     return _Dumper
 
 
+@lru_cache(maxsize=1)
+def _loader():
+    """yaml.SafeLoader that also reads ``5e-3`` as a float (YAML 1.1 wants ``5.0e-3``; a
+    hand-written report would otherwise hold the string '5e-3')."""
+    import re
+
+    import yaml
+
+    class _Loader(yaml.SafeLoader):
+        pass
+
+    _Loader.add_implicit_resolver("tag:yaml.org,2002:float",
+                                  re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+                                  list("-+0123456789"))
+    return _Loader
+
+
 def _dump(d: dict) -> str:
     import yaml
 
@@ -504,7 +521,7 @@ def read_report(path) -> ModalModel:
         raise InputError("report is empty", file=name,
                          hint="write a modal report with `modaltool fit ... -o report.yaml`")
     try:
-        doc = yaml.safe_load(text)
+        doc = yaml.load(text, Loader=_loader())
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

@@ -17,6 +17,10 @@ from .modal import ModalModel, synthesize
 __all__ = ["simulate", "half_sine", "decay_time"]
 
 
+#: longest frame (time between hits) ``simulate`` chooses by itself, s
+MAX_AUTO_FRAME_S = 3600.0
+
+
 def half_sine(n: int, fs: float, t0: float, width_s: float, peak: float) -> np.ndarray:
     """Sampled half-sine pulse ``peak·sin(π(t − t0)/width)`` for ``t0 ≤ t ≤ t0 + width``, N."""
     t = np.arange(n) / fs - t0
@@ -94,7 +98,12 @@ def simulate(model: ModalModel, *, n_hits: int = 5, fs: float = 1024.0,
     n_hits = int(n_hits)
     rng = np.random.default_rng(seed)
     if frame_s is None:
-        frame_s = max(1.0, math.ceil(decay_time(model)))
+        t_decay = decay_time(model)
+        if t_decay > MAX_AUTO_FRAME_S:  # e.g. 1 mHz or ζ 1e-9: gigabytes of record per hit
+            raise InputError(f"the slowest mode takes {t_decay:.3g} s to decay to 1e-4, so the "
+                             f"automatic frame would be longer than {MAX_AUTO_FRAME_S:g} s per hit",
+                             hint="give the time between hits (--frame S) or more damping")
+        frame_s = max(1.0, math.ceil(t_decay))
     gap = int(round(frame_s * fs))
     gap += gap % 2
     lead = int(round(lead_s * fs))

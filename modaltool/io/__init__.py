@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Literal
 
+import numpy as np
+
 from ..capture import Capture
 from ..errors import InputError
 from . import csv as _csv
@@ -220,7 +222,16 @@ def read_frf(path):
     if fmt.read_frf is None:
         raise InputError(f"{fmt.name} files hold no FRFs", file=path, hint=_known("read_frf"))
     with reading(path, f"the {fmt.name} FRF file"):
-        return fmt.read_frf(path)
+        frf = fmt.read_frf(path)
+    peak = float(np.max(np.abs(frf.H))) if frf.H.size else 0.0
+    if peak > MAX_FRF_MAGNITUDE:  # its square overflows: the fit would only see inf
+        raise InputError(f"FRF magnitudes reach {peak:.3g} {frf.unit}, beyond any measurement",
+                         file=path, hint="check the units and sensitivities the FRFs were made with")
+    return frf
+
+
+#: largest FRF magnitude read_frf accepts (its square must stay finite in the fit)
+MAX_FRF_MAGNITUDE = 1e150
 
 
 def write_frf(frfset, path) -> None:
