@@ -302,6 +302,10 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
                              f"got {exp_window!r}") from None
         if not (tau_given > 0 and math.isfinite(tau_given)):
             raise InputError(f"exponential window time constant must be positive, got {exp_window!r}")
+        if tau_given * capture.fs < 10:
+            raise InputError(f"exponential window time constant {tau_given:g} s is under 10 "
+                             f"samples at {capture.fs:g} Hz: the window would erase the record",
+                             hint="give a time constant of a good part of the frame, or 'auto'")
     source = capture.meta.get("source")
     try:
         seg = segment(capture, threshold=threshold, pretrigger_s=pretrigger_s, frame_s=frame_s,
@@ -338,7 +342,8 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
             tail.append(t)
             if trig >= 16:
                 p_ = x[:, :, : trig - 2]
-                pre.append(np.sqrt(np.einsum("hcn,hcn->hc", p_, p_) / p_.shape[2]))
+                with np.errstate(over="ignore"):
+                    pre.append(np.sqrt(np.einsum("hcn,hcn->hc", p_, p_) / p_.shape[2]))
         noise = np.concatenate(pre).min(axis=0) if pre else None
         tau = tau_for(np.concatenate(ratio), np.concatenate(tail), noise, (n - 1 - trig) / fs)
     w_exp = exponential_window(n, fs, trig, tau) if tau is not None else None
@@ -356,12 +361,18 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
         if w_exp is not None:
             f *= w_exp
             x = x * w_exp
-        F = sfft.rfft(f, axis=-1, workers=-1)
-        X = sfft.rfft(x, axis=-1, workers=-1)
-        Gff += np.einsum("hf,hf->f", F.real, F.real) + np.einsum("hf,hf->f", F.imag, F.imag)
-        Gxx += np.einsum("hcf,hcf->cf", X.real, X.real) + np.einsum("hcf,hcf->cf", X.imag, X.imag)
-        Gfx += np.einsum("hf,hcf->cf", F.conj(), X)
+        with np.errstate(over="ignore", invalid="ignore"):  # checked just below
+            F = sfft.rfft(f, axis=-1, workers=-1)
+            X = sfft.rfft(x, axis=-1, workers=-1)
+            Gff += np.einsum("hf,hf->f", F.real, F.real) + np.einsum("hf,hf->f", F.imag, F.imag)
+            Gxx += (np.einsum("hcf,hcf->cf", X.real, X.real)
+                    + np.einsum("hcf,hcf->cf", X.imag, X.imag))
+            Gfx += np.einsum("hf,hcf->cf", F.conj(), X)
         del f, x, F, X  # before the next block is read: peak memory stays one block's worth
+    for name, G in (("force", Gff), ("response", Gxx), ("response", Gfx)):
+        if not np.all(np.isfinite(G)):
+            raise InputError(f"the {name} samples are too large: their spectra overflow",
+                             file=source, hint="check the channel's unit and sensitivity")
     k = len(kept)
     Gff, Gxx, Gfx = Gff[1:] / k, Gxx[:, 1:] / k, Gfx[:, 1:] / k
     freq = np.fft.rfftfreq(n, 1 / fs)[1:]

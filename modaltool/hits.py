@@ -261,7 +261,8 @@ def _hit_stats(f: np.ndarray, r: np.ndarray) -> dict:
     r_ext = np.maximum(r.max(axis=-1), -r.min(axis=-1))
     edge = lambda i: float(f[i]) if 0 <= i < f.size else float("nan")  # noqa: E731
     pre = r[:, : max(i0 - 2, 0)]
-    pre_rms = np.sqrt(np.mean(pre ** 2, axis=1)) if pre.shape[1] >= PRE_SAMPLES else None
+    with np.errstate(over="ignore"):  # absurd magnitudes give inf, refused by the FRF step
+        pre_rms = np.sqrt(np.mean(pre ** 2, axis=1)) if pre.shape[1] >= PRE_SAMPLES else None
     return {"ip": ip, "i0": i0, "i1": i1, "peak": peak, "noise": _noise_rms(f),
             "after_max": float(after.max()) if after.size else -np.inf,
             "after_argmax": int(np.argmax(after)) if after.size else 0,

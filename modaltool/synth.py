@@ -96,6 +96,10 @@ def simulate(model: ModalModel, *, n_hits: int = 5, fs: float = 1024.0,
         raise InputError(f"pulse of {pulse_s * 1e3:g} ms spans fewer than 2 samples at {fs:g} Hz",
                          hint="raise the sample rate or widen the pulse")
     n_hits = int(n_hits)
+    above = [m.frequency_hz for m in model.modes if m.frequency_hz >= fs / 2]
+    if above:
+        raise InputError(f"mode at {above[0]:g} Hz is at or above the Nyquist frequency "
+                         f"({fs / 2:g} Hz at {fs:g} Hz)", hint="raise the sample rate (--fs)")
     rng = np.random.default_rng(seed)
     if frame_s is None:
         t_decay = decay_time(model)

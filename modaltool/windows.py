@@ -125,7 +125,8 @@ def decay_stats(responses: np.ndarray, start: int) -> tuple:
     r = np.asarray(responses, float)
     m = max(8, r.shape[2] // 20)
     peak = np.maximum(r[:, :, start:].max(axis=2), -r[:, :, start:].min(axis=2))
-    tail_rms = np.sqrt(np.mean(r[:, :, -m:] ** 2, axis=2))
+    with np.errstate(over="ignore"):  # absurd magnitudes give inf, refused by the FRF step
+        tail_rms = np.sqrt(np.mean(r[:, :, -m:] ** 2, axis=2))
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(peak > 0, math.sqrt(2) * tail_rms / np.where(peak > 0, peak, 1), 0.0)
     return ratio, tail_rms

@@ -207,3 +207,23 @@ class TestOptions:
         bad = FRFSet(F, frf.H, coh * 0 + 0.1, frf.outputs, frf.inputs, n_averages=5)
         with pytest.raises(FitError, match="coherence"):
             choose_band(bad)
+
+
+def test_a_silent_channel_does_not_veto_the_band():
+    """Two of three channels dead (zero): the band comes from the live one."""
+    import warnings as _w
+
+    from modaltool.fitting import fit_capture
+    from modaltool.synth import simulate as _simulate
+
+    true = ModalModel([Mode(15.0, 0.03, shape=[0.3, 0.0, 0.0]), Mode(41.0, 0.02, shape=[0.2, 0.0, 0.0])],
+                      triax_outputs(), hammer())
+    cap = _simulate(true, noise_force=0.05, noise_response=0.004, seed=3)
+    dead = cap.response.copy()
+    dead[:, 1:, :] = 0.004 * np.random.default_rng(0).standard_normal(dead[:, 1:, :].shape)
+    from dataclasses import replace as _replace
+    cap = _replace(cap, response=dead)
+    with _w.catch_warnings():
+        _w.simplefilter("ignore")
+        m = fit_capture(cap, jackknife=False)
+    assert [round(x.frequency_hz) for x in m.modes] == [15, 41]

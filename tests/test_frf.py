@@ -136,6 +136,8 @@ class TestHitsAndWindows:
 
     def test_bad_exp_window(self, sdof_model):
         cap = simulate(sdof_model, n_hits=2, fs=512.0)
+        with pytest.raises(InputError, match="under 10 samples"):
+            estimate_frf(cap, exp_window=1e-9)
         with pytest.raises(InputError, match="exp_window"):
             estimate_frf(cap, exp_window="sometimes")
         with pytest.raises(InputError, match="positive"):

@@ -71,13 +71,11 @@ class TestCaptures:
         p = _capture(tmp_path, cap, "tiny.h5", force=cap.force * 1e-200)
         _run(tmp_path, ["fit", p], 2, "the force spectrum is zero at some lines")
 
-    @pytest.mark.xfail(reason="frf.estimate_frf squares ~1e200 samples: a numpy overflow "
-                       "RuntimeWarning before the clean 'NaN or inf' error (frf.py: lead)")
     @pytest.mark.parametrize("which", ["force", "response"])
     def test_values_whose_spectra_overflow(self, tmp_path, cap, which):
         kw = {which: getattr(cap, which) * 1e200}
         p = _capture(tmp_path, cap, "huge.h5", **kw)
-        _run(tmp_path, ["fit", p], 2, "NaN or inf")
+        _run(tmp_path, ["fit", p], 2, f"the {which} samples are too large: their spectra overflow")
 
     def test_vanishing_response(self, tmp_path, cap):
         p = _capture(tmp_path, cap, "faint.h5", response=cap.response * 1e-300)

@@ -39,6 +39,8 @@ __all__ = ["fit_modes", "choose_band", "window_tau", "record_timing"]
 
 METHODS = ("lscf", "rfp")
 MIN_COHERENCE = 0.6
+#: a channel whose median coherence over the excited band is below this is silent or dead
+LIVE_COHERENCE = 0.3
 MAX_DAMPING = 0.2
 
 
@@ -104,7 +106,11 @@ def choose_band(frf, band=None) -> tuple:
             lo, hi = float(fpos[0]), float(fpos[-1])
     if frf.n_averages > 1:
         sel = (f >= lo) & (f <= hi)
-        coh = np.median(frf.coherence.reshape(-1, f.size), axis=0)[sel]
+        per = frf.coherence.reshape(-1, f.size)[:, sel]
+        # channels that measure something: a silent or dead channel (coherence ~0 everywhere)
+        # must not veto the band of the others
+        live = np.median(per, axis=1) >= LIVE_COHERENCE
+        coh = np.median(per[live] if live.any() else per, axis=0)
         fs = f[sel]
         n = max(3, int(0.01 * coh.size) | 1)
         sm = np.convolve(coh, np.ones(n) / n, mode="same")
