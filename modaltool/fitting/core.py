@@ -193,10 +193,11 @@ def _zeta_true(lam, spec):
 def _multiband_clusters(method, f, Y, orders, inner, *, auto_order=True, shift=0.0):
     """Stabilisation diagram of the band and clusters pooled over its sub-bands.
 
-    Returns the band's diagram (for the report) and the pooled clusters, a cluster dropped when
-    it lies within the neighbourhood of one that persists over more orders.
+    Returns the band's diagram (for the report), the pooled clusters (a cluster dropped when it
+    lies within the neighbourhood of one that persists over more orders) and the diagrams of
+    the lower sub-bands (also for the report: the low modes stabilise there).
     """
-    diagram, pooled = None, []
+    diagram, pooled, subs = None, [], []
     for lo, hi, keep_hi in _subbands(f, inner):
         sel = (f >= lo) & (f <= hi)
         fs, Ys = (f, Y) if diagram is None else (f[sel], Y[:, sel])
@@ -212,6 +213,8 @@ def _multiband_clusters(method, f, Y, orders, inner, *, auto_order=True, shift=0
                                   max_damping=MAX_DAMPING, sigma_shift=shift)
         if diagram is None:
             diagram = d
+        else:
+            subs.append(d)
         pooled.extend(cluster_poles(d))
     pooled.sort(key=lambda c: (-c.n_orders, c.frequency_hz))
     kept = []
@@ -221,7 +224,7 @@ def _multiband_clusters(method, f, Y, orders, inner, *, auto_order=True, shift=0
                for k in kept):
             kept.append(c)
     kept.sort(key=lambda c: c.frequency_hz)
-    return diagram, kept
+    return diagram, kept, subs
 
 
 def _drive_weights(outputs, inputs):
@@ -358,8 +361,8 @@ def _deflate(f, Y, quantity, lam, *, n_modes, shape_idx, band, drive=None, round
         res = lsfd(f, Y, lam, quantity) if lam.size else None
         R = Y - res.fitted if res is not None else Y
         mo = min(40, _default_max_order(f, R))
-        _, cl = _multiband_clusters("lscf", f, R, list(range(2, mo + 1, 2)), band,
-                                    shift=_shift(quantity))
+        _, cl, _ = _multiband_clusters("lscf", f, R, list(range(2, mo + 1, 2)), band,
+                                       shift=_shift(quantity))
         new = np.array([c.pole for c in cl], complex)
         if new.size == 0:
             break
@@ -458,8 +461,8 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
     margin = 0.005 * b[1]
     inner = (b[0] + margin if b[0] > 0 else 0.0, b[1] - margin)
     spec = frf_model("accelerance", *record_timing(frf), tau_s=window_tau(frf.processing))
-    diagram, clusters = _multiband_clusters(method, f, Y, orders, inner, shift=_shift(spec),
-                                            auto_order=max_order_opt is None)
+    diagram, clusters, sub_diagrams = _multiband_clusters(
+        method, f, Y, orders, inner, shift=_shift(spec), auto_order=max_order_opt is None)
     shape_idx = _shape_index(n_out, n_in, acc.outputs, acc.inputs)
     lam, report = _select(f, Y, spec, clusters, n_modes=n_modes, near=near,
                           shape_idx=shape_idx, band=inner,
@@ -524,6 +527,9 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
         "coherence_in_band": _band_coherence(frf, b),
     }
     stab = diagram.to_dict(clusters, [m.frequency_hz for m in modes])
+    stab["sub_bands"] = [{k: v for k, v in d.to_dict().items()
+                          if k in ("band_hz", "orders", "order", "frequency_hz", "damping_ratio",
+                                   "status")} for d in sub_diagrams]
     step = {"step": "fit", "method": method, "band_hz": fit_meta["band_hz"],
             "max_order": int(max_order)}
     return ModalModel(tuple(modes), acc.outputs, acc.inputs, band=b, method=method,

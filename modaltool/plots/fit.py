@@ -244,6 +244,20 @@ def plot_stabilisation(model, frf=None, *, background: str = "cmif", xscale: str
                                                               "edgecolors": col}
         ax.scatter(freq[k], order[k], s=s, marker=marker, linewidths=0.9, label=lab,
                    zorder=3, **kw)
+    # the lower sub-bands, where the low modes converge at low order: their stable poles
+    sub_f, sub_o = [], []
+    for sb in stab.get("sub_bands", []):
+        st = np.asarray(sb.get("status", []), dtype=object)
+        k = st == "s"
+        sub_f.extend(np.asarray(sb.get("frequency_hz", []), float)[k].tolist())
+        sub_o.extend(np.asarray(sb.get("order", []), float)[k].tolist())
+    if sub_f:
+        ax.scatter(sub_f, sub_o, s=22, marker="D", facecolors="none",
+                   edgecolors=OKABE_ITO["green"], linewidths=0.9, zorder=3,
+                   label="stable f, ζ, MAC in a lower sub-band")
+        order = np.concatenate([order, sub_o])
+        freq = np.concatenate([freq, sub_f])
+        status = np.concatenate([status, np.array(["s"] * len(sub_f), dtype=object)])
     selected = [float(x) for x in stab.get("selected_hz", [])]
     clusters = stab.get("clusters", [])
     ring_sel = ring_other = False
