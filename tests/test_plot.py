@@ -208,7 +208,11 @@ class TestStabilisation:
         n_stable = stab["status"].count("s")
         pts = {c.get_label(): len(c.get_offsets()) for c in ax.collections if c.get_label()}
         assert pts["stable: f, ζ and MAC"] == n_stable
-        assert sum(v for k, v in pts.items() if not k.startswith("_")) == len(stab["order"])
+        sub = "stable f, ζ, MAC in a lower sub-band"
+        n_sub = sum(sb["status"].count("s") for sb in stab.get("sub_bands", []))
+        assert pts.get(sub, 0) == n_sub
+        assert sum(v for k, v in pts.items() if not k.startswith("_") and k != sub) == \
+            len(stab["order"])
         assert [t.get_text() for t in ax.texts] == ["1", "2"]
         # CMIF of one input = the norm over the outputs
         f, y = ax2.get_lines()[0].get_data()
