@@ -227,3 +227,23 @@ def test_a_silent_channel_does_not_veto_the_band():
         _w.simplefilter("ignore")
         m = fit_capture(cap, jackknife=False)
     assert [round(x.frequency_hz) for x in m.modes] == [15, 41]
+
+
+def test_report_keeps_the_sub_band_diagrams():
+    """A low mode converges in a lower sub-band: its stable poles are kept for the diagram."""
+    import warnings as _w
+
+    from modaltool.fitting import fit_capture
+    from modaltool.synth import simulate as _simulate
+
+    true = ModalModel([Mode(4.5, 0.02, shape=[0.3, 0.1, 0.05]), Mode(60.0, 0.02, shape=[0.2, 0.1, 0.3])],
+                      triax_outputs(), hammer())
+    with _w.catch_warnings():
+        _w.simplefilter("ignore")
+        m = fit_capture(_simulate(true, noise_force=0.05, noise_response=0.004, seed=2),
+                        jackknife=False)
+    subs = m.meta["stabilisation"]["sub_bands"]
+    assert subs and all(sb["band_hz"][1] < m.meta["stabilisation"]["band_hz"][1] for sb in subs)
+    near = [f for sb in subs for f, st in zip(sb["frequency_hz"], sb["status"])
+            if st == "s" and abs(f - 4.5) < 0.05]
+    assert len(near) >= 3
