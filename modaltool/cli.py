@@ -349,21 +349,39 @@ def _frf_row(path, d, err):
               help="Folder for the FRF files, one <stem>.frf.h5 per input.")
 @click.option("--form", type=click.Choice(["accelerance", "mobility", "receptance"]),
               default="accelerance", show_default=True, help="FRF form to store.")
+@click.option("--merge", is_flag=True,
+              help="Roving hammer: one capture per hammer point, the same sensors; write one FRF "
+                   "file with every hammer point as an input (then `modaltool fit` it).")
 @frf_options
 @trigger_options
 @layout_options
 @jobs_option
 @json_option
 @handle_errors
-def frf(files, out, out_dir, form, estimator, exp_window, force_window, keep_all, jobs, as_json,
-        **opts):
+def frf(files, out, out_dir, form, merge, estimator, exp_window, force_window, keep_all, jobs,
+        as_json, **opts):
     """FRFs and coherence of captures, averaged over their usable hits.
 
     One file: -o OUT. Several: --out-dir DIR (one <stem>.frf.h5 each), a status line per file
     and a summary table; one bad file does not stop the others, the exit status is the worst.
+    Several captures of a roving-hammer test: --merge -o OUT gives one FRF set with each
+    hammer point as an input.
     """
-    from .pipeline import frf_job
+    from .pipeline import frf_job, merged_frf_job
 
+    if merge:
+        if not out or out_dir:
+            raise click.UsageError("--merge writes one FRF file: give -o FILE")
+        d = merged_frf_job(list(files), out=out, estimator=estimator,
+                           exp_window=_exp_window(exp_window), force_window=force_window,
+                           keep_all=keep_all, form=form, **opts)
+        if as_json:
+            echo_json(d)
+        else:
+            click.echo(f"wrote {out}: {len(d['outputs'])} output(s) x {len(d['inputs'])} hammer "
+                       f"points ({', '.join(d['inputs'])}), {d['n_lines']} lines, "
+                       f"{d['estimator']} over at least {d['n_averages']} hits")
+        return
     if bool(out) == bool(out_dir):
         raise click.UsageError("give -o FILE (one input) or --out-dir DIR")
     if out and len(files) > 1:

@@ -15,7 +15,8 @@ from .capture import Channel, readonly
 from .errors import HitRejectedWarning, InputError, LowCoherenceWarning
 from .units import FRF_FORMS, convert_frf_form
 
-__all__ = ["FRFSet", "ESTIMATORS", "estimate_frf", "spectra_to_frf", "excited_band"]
+__all__ = ["FRFSet", "ESTIMATORS", "estimate_frf", "spectra_to_frf", "excited_band",
+           "merge_inputs"]
 
 #: median coherence over the excited band below which a channel gets a LowCoherenceWarning
 LOW_COHERENCE = 0.9
@@ -414,3 +415,67 @@ def estimate_frf(capture, *, estimator: str = "H1", force_window: bool = True,
                  quantity="accelerance", estimator=estimator, n_averages=k,
                  processing=steps, sample_rate=fs, meta=meta)
     return out.to(form) if form != "accelerance" else out
+
+
+def merge_inputs(frfsets, names=None) -> FRFSet:
+    """One FRF set with the inputs of several: a roving-hammer test (the hammer at a different
+    point in each capture, the same sensors) becomes ``H[out, n_in, f]``.
+
+    Parameters
+    ----------
+    frfsets : sequence of FRFSet
+        Each with the same outputs, frequency lines, quantity and estimator, and inputs no other
+        set has.
+    names : sequence of str, optional
+        Where each set came from (files), for messages and ``meta["sources"]``.
+
+    Returns
+    -------
+    FRFSet
+        Inputs in the order given; ``n_averages`` the smallest; ``meta["excited_band_hz"]`` the
+        band every hammer point excited; ``meta["sources"]`` and ``processing`` per set.
+
+    Raises
+    ------
+    InputError
+        Sets that do not match, naming the set and what differs.
+    """
+    sets = list(frfsets)
+    names = list(names) if names is not None else [f"set {i}" for i in range(len(sets))]
+    if len(sets) < 2:
+        raise InputError("merging inputs needs at least 2 FRF sets",
+                         hint="give one capture per hammer point")
+    ref, rname = sets[0], names[0]
+    seen = {}
+    for s, n in zip(sets, names):
+        what = None
+        if [c.name for c in s.outputs] != [c.name for c in ref.outputs]:
+            what = (f"outputs {', '.join(c.name for c in s.outputs)} differ from "
+                    f"{', '.join(c.name for c in ref.outputs)} of {rname}")
+        elif s.frequency.shape != ref.frequency.shape or not np.allclose(
+                s.frequency, ref.frequency, rtol=1e-9, atol=0):
+            what = f"frequency lines differ from those of {rname}"
+        elif s.quantity != ref.quantity or s.estimator != ref.estimator:
+            what = (f"{s.estimator} {s.quantity} does not match {ref.estimator} "
+                    f"{ref.quantity} of {rname}")
+        if what:
+            raise InputError(what, file=n,
+                             hint="record every hammer point with the same sensors, sample "
+                                  "rate and frame length")
+        for c in s.inputs:
+            if c.name in seen:
+                raise InputError(f"hammer point {c.name} is also in {seen[c.name]}", file=n,
+                                 hint="give each hammer point once")
+            seen[c.name] = n
+    bands = [s.meta.get("excited_band_hz") for s in sets]
+    meta = {"sources": [dict(name=str(n), source=s.meta.get("source")) for s, n in zip(sets, names)]}
+    if all(b is not None for b in bands):
+        meta["excited_band_hz"] = [max(b[0] for b in bands), min(b[1] for b in bands)]
+    processing = tuple({"step": "merge_inputs", "set": str(n), "steps": list(s.processing)}
+                       for s, n in zip(sets, names))
+    return FRFSet(frequency=ref.frequency, H=np.concatenate([s.H for s in sets], axis=1),
+                  coherence=np.concatenate([s.coherence for s in sets], axis=1),
+                  outputs=ref.outputs, inputs=tuple(c for s in sets for c in s.inputs),
+                  quantity=ref.quantity, estimator=ref.estimator,
+                  n_averages=min(s.n_averages for s in sets), processing=processing,
+                  sample_rate=ref.sample_rate, meta=meta)

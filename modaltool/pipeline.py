@@ -14,7 +14,7 @@ from .atomic import atomic_output, check_output_path
 from .errors import InputError, ModaltoolError
 
 __all__ = ["describe", "frf_from_file", "save_frf", "save_capture", "simulate_file",
-           "file_sha256", "frf_job", "output_for", "READ_OPTIONS"]
+           "file_sha256", "frf_job", "merged_frf_job", "output_for", "READ_OPTIONS"]
 
 #: options of read_capture that the commands pass through
 READ_OPTIONS = ("force", "response", "fs", "fs_attr", "force_column")
@@ -233,3 +233,19 @@ def frf_job(path, *, out=None, out_dir=None, inputs=(), **opts) -> dict:
         sel = (res.frequency >= band[0]) & (res.frequency <= band[1])
         summary["min_coherence_in_band"] = float(res.coherence[..., sel].min())
     return summary
+
+
+def merged_frf_job(paths, *, out, **opts) -> dict:
+    """``modaltool frf --merge``: the FRFs of one capture per hammer point, merged into one set
+    ``H[out, n_in, f]`` (a roving-hammer test) and written to ``out``."""
+    from .frf import merge_inputs
+
+    check_output_path(out, list(paths))
+    sets = [frf_from_file(p, **opts) for p in paths]
+    merged = merge_inputs(sets, names=[str(p) for p in paths])
+    save_frf(merged, out, list(paths))
+    return {"files": [str(p) for p in paths], "output": str(out),
+            "inputs": [c.name for c in merged.inputs],
+            "outputs": [c.name for c in merged.outputs], "n_lines": int(merged.frequency.size),
+            "estimator": merged.estimator, "n_averages": merged.n_averages,
+            "excited_band_hz": merged.meta.get("excited_band_hz")}
