@@ -23,7 +23,7 @@ _LAZY = {
     "synthesize": "modal",
     "read_capture": "io", "write_capture": "io", "read_frf": "io", "write_frf": "io",
     "file_kind": "io",
-    "estimate_frf": "frf",
+    "estimate_frf": "frf", "merge_inputs": "frf",
     "segment": "hits", "check_hits": "hits", "prepare_hits": "hits",
     "simulate": "synth",
     "describe": "pipeline", "frf_from_file": "pipeline", "simulate_file": "pipeline",
