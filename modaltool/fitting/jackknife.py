@@ -102,8 +102,9 @@ def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, frf_o
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             opts = {k: v for k, v in frf_opts.items() if k not in ("keep_all",)}
-            if window_tau(frf.processing) and "exp_window" not in opts:
-                opts["exp_window"] = window_tau(frf.processing)  # the same window in every refit
+            if "exp_window" not in opts or opts["exp_window"] == "auto":
+                # the full fit's window decision in every refit: the same τ, or none
+                opts["exp_window"] = window_tau(frf.processing) or "off"
             frf_i = estimate_frf(seg, estimator=estimator,
                                  use_hits=[u for u in used if u not in group], **opts)
         lam = _refit_poles(frf_i, model.band, raw)
