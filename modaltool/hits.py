@@ -159,7 +159,8 @@ def segment(capture: Capture, *, threshold: float | None = None, pretrigger_s: f
     frame_s : float, optional
         Frame length, s. Default: the shortest time between triggers (so frames never overlap),
         shortened to what is left after the last trigger when that is at least half of it (so
-        the last hit is kept), and what is left after the trigger when there is only one hit.
+        the last hit is kept), and what is left after the trigger when there is only one hit;
+        then trimmed (by at most 2 %) to a length of factors 2, 3 and 5, for a fast FFT.
     holdoff_s : float
         Re-arm time of the trigger, s (default 0.5).
 
@@ -206,6 +207,26 @@ def segment(capture: Capture, *, threshold: float | None = None, pretrigger_s: f
     return capture._derived(force=f_hits, response=r_hits, meta=meta, segmented=True)
 
 
+def fast_length(n: int, max_trim: float = 0.02) -> int:
+    """The largest length ≤ ``n`` made of the factors 2, 3 and 5 (a fast FFT), when it is
+    within ``max_trim`` of ``n``; else ``n``. A frame that the trigger jitter makes one sample
+    short of 2¹⁹ would otherwise take a prime-length FFT, many times slower."""
+    if n < 16:
+        return n
+    best = 0
+    p2 = 1
+    while p2 <= n:
+        p3 = p2
+        while p3 <= n:
+            p5 = p3
+            while p5 <= n:
+                best = max(best, p5)
+                p5 *= 5
+            p3 *= 3
+        p2 *= 2
+    return best if best >= (1 - max_trim) * n else n
+
+
 def _frames(trig, n: int, fs: float, pretrigger_s, frame_s) -> tuple:
     """Frame starts, frame length, pretrigger (samples) and the dropped hits for triggers
     ``trig`` in a record of ``n`` samples (the rules of :func:`segment`)."""
@@ -218,6 +239,7 @@ def _frames(trig, n: int, fs: float, pretrigger_s, frame_s) -> tuple:
         left = n - (int(trig[-1]) - pre)
         if trig.size > 1 and left < frame and left >= 0.5 * gap:
             frame = left
+        frame = fast_length(frame)
     else:
         frame = int(round(frame_s * fs))
         pre = int(round(min(0.02 * frame, 0.05 * fs))) if pretrigger_s is None else \

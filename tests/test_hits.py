@@ -137,3 +137,27 @@ class TestChecks:
         assert kept == [0, 1, 2] and rejected == []
         with pytest.raises(InputError, match="fewer than 2 usable hits.*hit 0: double hit"):
             select_hits(qa, use_hits=[0, 1], file="bump.h5")
+
+
+class TestFastLength:
+    def test_largest_smooth_length_within_two_percent(self):
+        from modaltool.hits import fast_length
+
+        assert fast_length(512000) == 512000
+        assert fast_length(511999) == 506250  # 2 · 3⁴ · 5⁵, 1.1 % shorter
+        assert fast_length(15462) == 15360
+        assert fast_length(3071) == 3071  # 3000 would trim 2.3 %: kept as it is
+        for n in (1000, 4097, 65535, 99991):
+            m = fast_length(n)
+            assert m <= n and (m == n or m >= 0.98 * n)
+            k = m
+            for p in (2, 3, 5):
+                while k % p == 0:
+                    k //= p
+            assert k == 1 or m == n
+
+    def test_default_frame_is_fast(self):
+        f = np.zeros(40000)
+        f[[100, 13433, 26766]] = 50.0  # 13333 samples apart: a prime-ish gap
+        seg = segment(_continuous(f))
+        assert seg.n_samples == 13122  # 2 · 3⁸
