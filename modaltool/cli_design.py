@@ -1,0 +1,289 @@
+"""``modaltool shaper | tmd | notch | lobes | estimate``: the design commands (click only)."""
+from __future__ import annotations
+
+import click
+
+from .cli import CONTEXT, echo_json, handle_errors, json_option, main  # noqa: F401
+
+def lobes_options(func):
+    """Cutting and spindle options shared by ``lobes`` and ``plot lobes``."""
+    opts = [
+        click.option("--kf", type=float, metavar="N_PER_M2",
+                     help="Cutting coefficient (oriented model), N/m²."),
+        click.option("--flutes", type=int, default=1, show_default=True, help="Number of teeth."),
+        click.option("--model", type=click.Choice(["oriented", "milling"]), default="oriented",
+                     show_default=True, help="Oriented (1-D) or Altintas–Budak milling model."),
+        click.option("--kt", type=float, metavar="N_PER_M2",
+                     help="Tangential cutting coefficient (milling), N/m²."),
+        click.option("--kr", type=float, default=0.3, show_default=True,
+                     help="Radial/tangential ratio (milling)."),
+        click.option("--radial-immersion", type=float, default=1.0, show_default=True,
+                     help="a_e/D (1 = slotting), milling."),
+        click.option("--up/--down", "up", default=False, help="Up or down milling (default down)."),
+        click.option("--y", "y_source", type=click.Path(dir_okay=False), metavar="FILE",
+                     help="Report or FRF file for the y direction (milling; default: same as x)."),
+        click.option("--rpm", metavar="MIN:MAX", help="Spindle-speed range, rpm."),
+    ]
+    for o in reversed(opts):
+        func = o(func)
+    return func
+
+
+# ---- design commands: shaper, tmd, notch, lobes, estimate (design helper) ----------------------
+
+def _range_opt(value, what):
+    """'A:B' -> (A, B) floats, for --band and --rpm."""
+    if value is None:
+        return None
+    from .errors import InputError
+
+    try:
+        a, b = (float(x) for x in str(value).split(":"))
+    except ValueError:
+        raise InputError(f"{what} must be MIN:MAX, got {value!r}", hint="e.g. 12:18") from None
+    return a, b
+
+
+def _write_design_yaml(out, obj, inputs):
+    from .atomic import atomic_output
+    from .report import yaml_text
+
+    text = yaml_text(obj)
+    with atomic_output(out, inputs=inputs) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def _emit_design(result, table, out, inputs, as_json):
+    d = result if isinstance(result, dict) else result.to_dict()
+    if out:
+        _write_design_yaml(out, d, inputs)
+    if as_json:
+        echo_json(d)
+    else:
+        click.echo(table)
+        if out:
+            click.echo(f"wrote {out}")
+
+
+@main.command()
+@click.argument("reports", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--zv", "stype", flag_value="zv", help="Zero vibration (2 impulses).")
+@click.option("--zvd", "stype", flag_value="zvd", help="ZV-derivative (3 impulses; default for one report).")
+@click.option("--zvdd", "stype", flag_value="zvdd", help="ZVDD (4 impulses).")
+@click.option("--mzv", "stype", flag_value="mzv", help="Modified ZV (Klipper's MZV).")
+@click.option("--ei", "stype", flag_value="ei", help="Extra-insensitive (Singhose), V = --vtol.")
+@click.option("--2hei", "stype", flag_value="2hei", help="Two-hump EI.")
+@click.option("--3hei", "stype", flag_value="3hei", help="Three-hump EI.")
+@click.option("--si", "stype", flag_value="si",
+              help="Specified insensitivity over --band/--spread (default for several reports).")
+@click.option("--negative", is_flag=True, help="UM-ZV: unity-magnitude ZV with negative impulses (warns).")
+@click.option("--mode", "modes", type=int, multiple=True,
+              help="Mode number in the report (1 = lowest); repeat for a convolved multi-mode shaper. "
+                   "Default: the dominant mode.")
+@click.option("--vtol", type=float, default=0.05, show_default=True,
+              help="Tolerable residual vibration (EI family, SI, insensitivity).")
+@click.option("--band", metavar="FMIN:FMAX", help="SI band, Hz.")
+@click.option("--spread", metavar="PCT", help="SI half-width ±PCT % around the mode(s) (default ±10 % "
+              "for one report).")
+@click.option("--servo-period", type=float, metavar="S",
+              help="Controller tick, s: impulses on its grid, amplitudes re-solved.")
+@click.option("--apply", "apply_path", type=click.Path(dir_okay=False), metavar="TRAJ.csv",
+              help="Shape this trajectory (time column + axes); needs -o SHAPED.csv.")
+@click.option("-o", "--output", "out", type=click.Path(dir_okay=False),
+              help="Write the design as YAML (or, with --apply, the shaped trajectory CSV).")
+@json_option
+@handle_errors
+def shaper(reports, stype, negative, modes, vtol, band, spread, servo_period, apply_path, out,
+           as_json):
+    """Input shaper for the dominant mode(s) of one or several modal reports.
+
+    With several reports (payloads, postures) one shaper is made robust over the span of their
+    modes (SI by default) and the residual vibration each report's mode sees is tabulated.
+    """
+    from .design import design_shaper
+    from .design.tables import shaper_table
+    from .errors import InputError
+    from .report import read_report
+
+    if negative:
+        if stype is not None:
+            raise InputError("--negative selects UM-ZV; do not combine it with another type")
+        stype = "um-zv"
+    models = [read_report(p) for p in reports]
+    sp = None
+    if spread is not None:
+        try:
+            sp = float(str(spread).strip().lstrip("±+").rstrip("%")) / 100.0
+        except ValueError:
+            raise InputError(f"--spread must be a percentage such as 15, got {spread!r}") from None
+    design = design_shaper(models if len(models) > 1 else models[0], stype, modes=modes or None,
+                           vtol=vtol, band_hz=_range_opt(band, "--band"), spread=sp,
+                           servo_period_s=servo_period, allow_negative=negative,
+                           names=list(reports))
+    if apply_path:
+        from .design.trajectory import shape_trajectory_file
+
+        if not out:
+            raise InputError("--apply needs -o SHAPED.csv", file=apply_path)
+        from .atomic import check_output_path
+
+        check_output_path(out, list(reports) + [apply_path])
+        info = shape_trajectory_file(design.shaper, apply_path, out)
+        d = design.to_dict()
+        d["applied"] = info
+        if as_json:
+            echo_json(d)
+        else:
+            click.echo(shaper_table(design))
+            click.echo(f"shaped {apply_path} -> {out} ({info['samples_in']} -> "
+                       f"{info['samples_out']} samples)")
+        return
+    _emit_design(design, None if as_json else shaper_table(design), out, reports, as_json)
+
+
+@main.command()
+@click.argument("report", type=click.Path(dir_okay=False))
+@click.option("--mass", type=float, metavar="KG", help="Absorber mass, kg.")
+@click.option("--mass-ratio", type=float, metavar="MU", help="Absorber mass / modal mass.")
+@click.option("--mode", type=int, help="Mode number in the report (1 = lowest; default the dominant).")
+@click.option("--modal-mass", type=float, metavar="KG", help="Modal mass of the mode, kg (overrides the report).")
+@click.option("--method", type=click.Choice(["damped", "den-hartog", "hinf", "h2", "sadek"]),
+              default="damped", show_default=True,
+              help="damped: numerical H∞ optimum for the damped primary; hinf: exact H∞ "
+                   "(undamped primary); h2: Warburton; sadek: Sadek 1997.")
+@click.option("-o", "--output", "out", type=click.Path(dir_okay=False), help="Write the design as YAML.")
+@json_option
+@handle_errors
+def tmd(report, mass, mass_ratio, mode, modal_mass, method, out, as_json):
+    """Tuned mass damper for one mode, with the Den Hartog values for reference.
+
+    ζ_a is referenced to the absorber's own frequency (c = 2 ζ_a m ω_a).
+    """
+    from .design import design_tmd
+    from .design.tables import tmd_table
+    from .report import read_report
+
+    d = design_tmd(read_report(report), mass_kg=mass, mass_ratio=mass_ratio, method=method,
+                   mode=mode, modal_mass_kg=modal_mass, name=report)
+    _emit_design(d, None if as_json else tmd_table(d), out, [report], as_json)
+
+
+@main.command()
+@click.argument("report", type=click.Path(dir_okay=False))
+@click.option("--fs", type=float, required=True, metavar="HZ", help="Controller sample rate, Hz.")
+@click.option("--depth-db", type=float, default=20.0, show_default=True, help="Notch depth, dB.")
+@click.option("--width-hz", type=float, metavar="W", help="Notch width, Hz (ζ_p = W/(2 f)); default ζ_p 0.1.")
+@click.option("--mode", "modes", type=int, multiple=True, help="Mode number (1 = lowest); repeatable.")
+@click.option("--crossover-hz", type=float, help="Report the phase the notches add here, Hz.")
+@click.option("-o", "--output", "out", type=click.Path(dir_okay=False), help="Write the design as YAML.")
+@json_option
+@handle_errors
+def notch(report, fs, depth_db, width_hz, modes, crossover_hz, out, as_json):
+    """Notch biquads (continuous and bilinear, prewarped) for the modes of a report."""
+    from .design import design_notch
+    from .design.tables import notch_table
+    from .report import read_report
+
+    d = design_notch(read_report(report), fs=fs, depth_db=depth_db, width_hz=width_hz,
+                     modes=modes or None, crossover_hz=crossover_hz, name=report)
+    _emit_design(d, None if as_json else notch_table(d), out, [report], as_json)
+
+
+def _lobes_source(path):
+    from pathlib import Path
+
+    if Path(path).suffix.lower() in (".yaml", ".yml"):
+        from .report import read_report
+
+        return read_report(path)
+    from .io import read_frf
+
+    return read_frf(path)
+
+
+@main.command()
+@click.argument("source", type=click.Path(dir_okay=False), metavar="REPORT|FRF.h5")
+@lobes_options
+@click.option("--csv", "csv_out", type=click.Path(dir_okay=False), help="Write the lobes as CSV.")
+@click.option("-o", "--output", "out", type=click.Path(dir_okay=False), help="Write the result as YAML.")
+@json_option
+@handle_errors
+def lobes(source, kf, flutes, model, kt, kr, radial_immersion, up, y_source, rpm, csv_out, out,
+          as_json):
+    """Chatter stability lobes from a modal report or a measured FRF file."""
+    from .design import lobes_csv, stability_lobes
+    from .design.tables import lobes_table
+
+    inputs = [source] + ([y_source] if y_source else [])
+    from .atomic import check_distinct_outputs, check_output_path
+
+    check_distinct_outputs([(csv_out, "--csv"), (out, "-o")])
+    for o in (csv_out, out):  # both refused before either is written
+        if o:
+            check_output_path(o, inputs)
+    r = stability_lobes(_lobes_source(source), kf=kf, flutes=flutes, model=model, kt=kt, kr=kr,
+                        radial_immersion=radial_immersion, milling="up" if up else "down",
+                        rpm=_range_opt(rpm, "--rpm"),
+                        y_target=_lobes_source(y_source) if y_source else None, name=source)
+    if csv_out:
+        from .atomic import atomic_output
+
+        with atomic_output(csv_out, inputs=inputs) as tmp:
+            tmp.write_text(lobes_csv(r), encoding="utf-8")
+    _emit_design(r, None if as_json else lobes_table(r), out, inputs, as_json)
+
+
+@main.group(context_settings=CONTEXT)
+def estimate():
+    """First-principles planning estimates: two-mass drive, cantilever beam."""
+
+
+@estimate.command("two-mass")
+@click.option("--m1", type=float, help="Motor-side mass, kg.")
+@click.option("--m2", type=float, help="Load-side mass, kg.")
+@click.option("--j1", type=float, help="Motor-side inertia, kg·m² (instead of --m1).")
+@click.option("--j2", type=float, help="Load-side inertia, kg·m² (instead of --m2).")
+@click.option("--k", "k", type=float, required=True, help="Stiffness, N/m (N·m/rad with --j1/--j2).")
+@json_option
+@handle_errors
+def estimate_two_mass_cmd(m1, m2, j1, j2, k, as_json):
+    """Antiresonance √(k/m2) and resonance √(k(m1+m2)/(m1 m2)) of a two-mass drive."""
+    from .design import estimate_two_mass
+    from .design.tables import estimate_table
+    from .errors import InputError
+
+    rotary = j1 is not None or j2 is not None
+    if rotary and (m1 is not None or m2 is not None):
+        raise InputError("give masses (--m1 --m2) or inertias (--j1 --j2), not both")
+    a, b = (j1, j2) if rotary else (m1, m2)
+    if a is None or b is None:
+        raise InputError("give both sides: --m1 and --m2 (or --j1 and --j2)")
+    d = estimate_two_mass(a, b, k, rotary=rotary)
+    _emit_design(d, None if as_json else estimate_table(d), None, (), as_json)
+
+
+@estimate.command("cantilever")
+@click.option("--length", type=float, required=True, help="Free length, m.")
+@click.option("--width", type=float, help="Section width, m.")
+@click.option("--height", type=float, help="Section height (bending direction), m.")
+@click.option("--diameter", type=float, help="Round section diameter, m.")
+@click.option("--wall", type=float, help="Tube wall thickness, m.")
+@click.option("--material", type=click.Choice(["aluminium", "steel"]), default="aluminium",
+              show_default=True, help="aluminium: E 70 GPa, ρ 2700; steel: E 210 GPa, ρ 7850.")
+@click.option("--E", "E", type=float, help="Young's modulus, Pa (overrides the material).")
+@click.option("--rho", type=float, help="Density, kg/m³ (overrides the material).")
+@click.option("--modes", "n_modes", type=int, default=3, show_default=True, help="Number of modes.")
+@json_option
+@handle_errors
+def estimate_cantilever_cmd(length, width, height, diameter, wall, material, E, rho, n_modes,
+                            as_json):
+    """Bending frequencies of a clamped-free Euler-Bernoulli beam."""
+    from .design import estimate_cantilever
+    from .design.tables import estimate_table
+
+    d = estimate_cantilever(length, width_m=width, height_m=height, diameter_m=diameter,
+                            wall_m=wall, material=material, youngs_modulus_pa=E,
+                            density_kg_m3=rho, n_modes=n_modes)
+    _emit_design(d, None if as_json else estimate_table(d), None, (), as_json)
+
+
