@@ -182,9 +182,10 @@ def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
         raise InputError(f"{fmt.name} files hold no capture", file=path,
                          hint=_known("read_capture"))
     if fmt.name == "hdf5" and stream is not False:
-        src = _hdf5.open_stream(path, force=force, response=response, fs=fs, fs_attr=fs_attr,
-                                force_column=force_column,
-                                min_bytes=0 if stream else STREAM_BYTES)
+        from .hdf5_stream import open_stream
+
+        src = open_stream(path, force=force, response=response, fs=fs, fs_attr=fs_attr,
+                          force_column=force_column, min_bytes=0 if stream else STREAM_BYTES)
         if src is not None:
             return src
     with reading(path, f"the {fmt.name} capture"):
