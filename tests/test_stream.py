@@ -94,3 +94,30 @@ def test_grouped_jackknife_for_many_hits():
     m = fit_capture(cap)
     assert m.meta["fit"]["jackknife_hits"] == 12 and m.meta["fit"]["jackknife_groups"] == 10
     assert m.modes[0].frequency_std_hz > 0
+
+
+def test_one_dataset_per_channel_streams_the_same(tmp_path):
+    import h5py
+
+    cap = simulate(kr16_like(), n_hits=3, noise_response=0.004, seed=7)
+    p = tmp_path / "daq.h5"
+    with h5py.File(p, "w") as f:
+        g = f.create_group("daq")
+        f.attrs["rate"] = cap.fs
+        g["hammer"] = cap.force[0] / 1e3  # in kN
+        g["hammer"].attrs["unit"] = "kN"
+        g["hammer"].attrs["channel"] = "tcp:+X"
+        for c, ch in enumerate(cap.response_channels):
+            g[f"acc{c}"] = cap.response[0, c] / 9.80665  # in g
+            g[f"acc{c}"].attrs["unit"] = "g"
+            g[f"acc{c}"].attrs["channel"] = ch.name
+    opts = dict(force="daq/hammer", response=["daq/acc0", "daq/acc1", "daq/acc2"], fs_attr="rate")
+    whole = read_capture(p, **opts)
+    s = read_capture(p, stream=True, **opts)
+    assert isinstance(s, StreamCapture) and s.channel_names == whole.channel_names
+    f, r = s.read(0, s.n_samples)
+    np.testing.assert_array_equal(f, whole.force[0])
+    np.testing.assert_array_equal(r, whole.response[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        np.testing.assert_array_equal(estimate_frf(s).H, estimate_frf(whole).H)

@@ -304,7 +304,9 @@ def _channel(name, quantity, unit, sensitivity, point=None, direction=None):
         raise InputError(f"response channel {name!r}: {exc.what}", hint=exc.hint) from None
 
 
-def _read_response_paths(f, paths, force_ndim):
+def _read_response_paths(f, paths, force_ndim, samples=None):
+    """Channels of one dataset per response channel; ``samples(ds)`` replaces reading the data
+    (the streaming reader passes unit samples to learn each channel's factor to SI)."""
     if isinstance(paths, (str, bytes)):
         paths = [paths]
     paths = [str(p) for p in paths]
@@ -313,7 +315,7 @@ def _read_response_paths(f, paths, force_ndim):
     dss, out, chans = [], [], []
     for p in paths:
         ds = _dataset(f, p, "response", "--response PATH")
-        x = _samples(ds, "response")
+        x = _samples(ds, "response") if samples is None else samples(ds)
         if x.ndim == force_ndim + 1:  # a multi-channel dataset under another name
             _, xs, cs = _read_multichannel(ds, x, force_ndim)
             dss.append(ds)
