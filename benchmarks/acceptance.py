@@ -7,9 +7,7 @@ the score of `modaltool fit` with no options (``score.py``'s verdict).
 """
 from __future__ import annotations
 
-import importlib.util
 import sys
-import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -20,6 +18,8 @@ import yaml
 import modaltool as mt
 from modaltool.capture import Channel
 from modaltool.modal import ModalModel, Mode
+
+from _scoring import default_acceptance_dir, load_score, score_model  # noqa: E402
 
 
 def truth_model(truth: dict, channels) -> ModalModel:
@@ -32,13 +32,10 @@ def truth_model(truth: dict, channels) -> ModalModel:
 
 
 def main(argv) -> int:
-    here = Path(__file__).resolve().parent
-    adir = Path(argv[1]) if len(argv) > 1 else here.parent.parent / "shared" / "acceptance"
-    spec = importlib.util.spec_from_file_location("score", adir / "score.py")
-    score = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(score)
-    print(f"| capture | H5 vs CSV | H1 vs truth (≤10 dB) | fit s | missed | spurious | max df | "
-          f"max dζ | max dm | min MAC | verdict |")
+    adir = Path(argv[1]) if len(argv) > 1 else default_acceptance_dir()
+    score = load_score(adir)
+    print("| capture | H5 vs CSV | H1 vs truth (≤10 dB) | fit s | missed | spurious | max df | "
+          "max dζ | max dm | min MAC | verdict |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for truth_path in sorted(adir.glob("*.truth.yaml")):
         name = truth_path.name[: -len(".truth.yaml")]
@@ -60,13 +57,7 @@ def main(argv) -> int:
             t = time.perf_counter()
             model = mt.fit_file(h5 if h5.exists() else csv)
             dt = time.perf_counter() - t
-        with tempfile.TemporaryDirectory() as tmp:
-            rp = Path(tmp) / "r.yaml"
-            mt.write_report(model, rp)
-            res = score.score(truth, yaml.safe_load(rp.read_text()))
-        ok = (res["missed"] == 0 and res["spurious"] == 0 and res["max_df"] is not None
-              and res["max_df"] < 0.002 and res["max_dz"] < 0.05 and (res["max_dm"] or 0) < 0.05
-              and (res["min_mac"] or 0) > 0.99)
+        res, ok = score_model(score, truth, model)
         print(f"| {name} | {agree:.1e} | {worst:.2%} | {dt:.2f} | {res['missed']} | "
               f"{res['spurious']} | {res['max_df']:.2e} | {res['max_dz']:.2e} | "
               f"{(res['max_dm'] or 0):.2e} | {(res['min_mac'] or 0):.6f} | "

@@ -10,7 +10,6 @@ every mode found, none invented, frequency within 0.2 %, damping within 5 %, mod
 """
 from __future__ import annotations
 
-import importlib.util
 import math
 import sys
 import tempfile
@@ -19,11 +18,12 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 import modaltool as mt
 from modaltool.capture import Channel
 from modaltool.modal import ModalModel, Mode
+
+from _scoring import default_acceptance_dir, load_score, score_model  # noqa: E402
 
 TRIAX = ("tcp:+X", "tcp:+Y", "tcp:+Z")
 NOISE = dict(noise_force=0.05, noise_response=0.004)
@@ -68,11 +68,8 @@ def truth_dict(m: ModalModel) -> dict:
 
 
 def main(argv) -> int:
-    here = Path(__file__).resolve().parent
-    adir = Path(argv[1]) if len(argv) > 1 else here.parent.parent / "shared" / "acceptance"
-    spec = importlib.util.spec_from_file_location("score", adir / "score.py")
-    score = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(score)
+    adir = Path(argv[1]) if len(argv) > 1 else default_acceptance_dir()
+    score = load_score(adir)
     print("| case | fit s | missed | spurious | max df | max dζ | max dm | min MAC | verdict |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---|")
     worst = 0
@@ -85,12 +82,7 @@ def main(argv) -> int:
                 warnings.simplefilter("ignore", mt.DataQualityWarning)
                 fitted = mt.fit_file(path)
             dt = time.perf_counter() - t
-            rp = Path(tmp) / "r.yaml"
-            mt.write_report(fitted, rp)
-            res = score.score(truth_dict(m), yaml.safe_load(rp.read_text()))
-            ok = (res["missed"] == 0 and res["spurious"] == 0 and res["max_df"] < 0.002
-                  and res["max_dz"] < 0.05 and (res["max_dm"] or 0) < 0.05
-                  and (res["min_mac"] or 0) > 0.99)
+            res, ok = score_model(score, truth_dict(m), fitted)
             worst = worst or int(not ok)
             print(f"| {name} | {dt:.2f} | {res['missed']} | {res['spurious']} | "
                   f"{res['max_df'] or 0:.1e} | {res['max_dz'] or 0:.1e} | {res['max_dm'] or 0:.1e} | "

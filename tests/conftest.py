@@ -2,6 +2,8 @@
 in your own test modules)."""
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -34,6 +36,17 @@ def sdof(f=20.0, zeta=0.02, m=4.0) -> ModalModel:
     """One mode of modal mass ``m`` kg, measured at the driving point."""
     out = (Channel.from_name("tcp:+X", "acceleration"),)
     return ModalModel([Mode(f, zeta, shape=[1 / np.sqrt(m)])], out, hammer())
+
+
+@functools.lru_cache(maxsize=1)
+def two_mode_capture():
+    """A small noisy bump test (15 and 41 Hz, 4 hits at 512 Hz, hit 2 a double hit), made once."""
+    from modaltool.synth import simulate
+
+    model = ModalModel([Mode(15.0, 0.05, shape=[0.3, 0.1, 0.05]),
+                        Mode(41.0, 0.02, shape=[0.22, -0.06, 0.2])], triax_outputs(), hammer())
+    return simulate(model, n_hits=4, fs=512, noise_force=0.02, noise_response=1e-3,
+                    double_hit=2, seed=1)
 
 
 @pytest.fixture

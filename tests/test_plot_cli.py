@@ -2,7 +2,6 @@
 the command line or the non-plotting commands."""
 from __future__ import annotations
 
-import functools
 import json
 import subprocess
 import sys
@@ -13,20 +12,11 @@ import yaml
 from click.testing import CliRunner
 
 from conftest import hammer, triax_outputs
+from conftest import two_mode_capture as _capture
 from modaltool.cli import main
 from modaltool.modal import ModalModel, Mode
 
 pytest.importorskip("matplotlib")
-
-
-@functools.lru_cache(maxsize=1)
-def _capture():
-    from modaltool.synth import simulate
-
-    model = ModalModel([Mode(15.0, 0.05, shape=[0.3, 0.1, 0.05]),
-                        Mode(41.0, 0.02, shape=[0.22, -0.06, 0.2])], triax_outputs(), hammer())
-    return simulate(model, n_hits=4, fs=512, noise_force=0.02, noise_response=1e-3,
-                    double_hit=2, seed=1)
 
 
 @pytest.fixture(scope="module")

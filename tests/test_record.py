@@ -3,7 +3,6 @@ HTML-escaped, no network; rendered by headless Chromium when it is installed."""
 from __future__ import annotations
 
 import base64
-import functools
 import hashlib
 import re
 import shutil
@@ -15,22 +14,11 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from conftest import hammer, triax_outputs
+from conftest import two_mode_capture as _capture
 from modaltool.cli import main
-from modaltool.modal import ModalModel, Mode
 
 pytest.importorskip("matplotlib")
 CHROMIUM = "/usr/bin/chromium"
-
-
-@functools.lru_cache(maxsize=1)
-def _capture():
-    from modaltool.synth import simulate
-
-    model = ModalModel([Mode(15.0, 0.05, shape=[0.3, 0.1, 0.05]),
-                        Mode(41.0, 0.02, shape=[0.22, -0.06, 0.2])], triax_outputs(), hammer())
-    return simulate(model, n_hits=4, fs=512, noise_force=0.02, noise_response=1e-3,
-                    double_hit=2, seed=1)
 
 
 @pytest.fixture(scope="module")

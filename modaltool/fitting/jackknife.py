@@ -64,10 +64,20 @@ def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, frf_o
         With ``frequency_std_hz`` and ``damping_std`` set when ≥ 3 hits were used, and
         ``meta["frf"]``/``meta["hits"]`` describing the FRF step.
     """
+    from ..errors import InputError
     from ..frf import estimate_frf
+    from ..hits import segment
 
     frf_opts = dict(frf_opts or {})
-    frf = estimate_frf(capture, estimator=estimator, **frf_opts)
+    # segment once: the full estimate and every jackknife refit use the same hits
+    source = capture.meta.get("source")
+    try:
+        seg = segment(capture, **{k: frf_opts[k] for k in
+                                  ("threshold", "pretrigger_s", "frame_s", "holdoff_s")
+                                  if k in frf_opts})
+    except InputError as exc:
+        raise exc.with_file(source) if source else exc
+    frf = estimate_frf(seg, estimator=estimator, **frf_opts)
     model = fit_modes(frf, **fit_opts)
     meta = dict(model.meta)
     meta["frf"] = {"estimator": frf.estimator, "n_averages": int(frf.n_averages),
@@ -82,13 +92,6 @@ def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, frf_o
     used = [int(i) for i in fm.get("hits_used", [])]
     if not (jackknife and len(used) >= 3 and model.modes):
         return model.with_(meta=meta)
-    from ..hits import prepare_hits
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        seg, _ = prepare_hits(capture, **{k: frf_opts[k] for k in
-                                          ("threshold", "pretrigger_s", "frame_s", "holdoff_s")
-                                          if k in frf_opts})
     tau0 = window_tau(frf.processing)
     raw = np.array([m.pole for m in model.modes], complex)
     if tau0:
