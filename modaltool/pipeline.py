@@ -8,8 +8,6 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-import numpy as np
-
 from .atomic import atomic_output, check_output_path
 from .errors import InputError, ModaltoolError
 

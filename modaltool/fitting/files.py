@@ -1,7 +1,6 @@
 """``fit_file``: the ``modaltool fit`` command as one library call, and table helpers."""
 from __future__ import annotations
 
-import hashlib
 import math
 from pathlib import Path
 
