@@ -33,6 +33,8 @@ import numpy as np
 from modaltool.errors import DataQualityWarning, FitError, InputError
 from modaltool.model.modal import ModalModel, Mode, modal_from_pole, mpc, scale_mode
 from modaltool.fitting.lscf import lscf
+from modaltool.fitting.plscf import plscf
+from modaltool.fitting.references import choose_references, matrix_orders
 from modaltool.fitting.band import choose_band, fit_band, has_coherence
 from modaltool.fitting.checks import (NOISE_COHERENCE, RESOLUTION_LINES, driving_point_verdict,
                                       line_spacing, merge_unresolved, noise_coherence, peaks,
@@ -79,7 +81,9 @@ def record_timing(frf) -> tuple:
 
 
 def _default_max_order(f, Y) -> int:
-    """Twice-plus-margin the number of peaks of the summed magnitude, within 40 … 160."""
+    """Twice-plus-margin the number of peaks of the summed magnitude, within 40 … 160 (``Y``
+    rows of FRFs, or rows × references)."""
+    Y = Y.reshape(-1, Y.shape[-1])
     s = 10 * np.log10(np.sum(np.abs(Y) ** 2, axis=0) + 1e-300)
     n = max(3, int(0.002 * s.size) | 1)
     s = np.convolve(s, np.ones(n) / n, mode="same")
@@ -95,8 +99,12 @@ def _orders(max_order: int, method: str):
 
 def _poles_per_order(method, f, Y, orders, pcs=False):
     """Poles per order; ``pcs``: the rows are principal components (:func:`compress`), whose
-    RMS is their weight (pLSCF would otherwise scale each to unit RMS)."""
+    RMS is their weight (pLSCF would otherwise scale each to unit RMS). ``Y`` of shape
+    (rows, references, lines) goes to the poly-reference pLSCF (``orders`` matrix orders)."""
     if method == "lscf":
+        if Y.ndim == 3:
+            w = np.sqrt(np.mean(np.abs(Y) ** 2, axis=(1, 2))) if pcs else None
+            return plscf(f, Y, orders, output_weights=w)
         w = np.sqrt(np.mean(np.abs(Y) ** 2, axis=1)) if pcs else None
         return lscf(f, Y, orders, frf_weights=w)
     if method != "rfp":  # a method registered in modaltool.registry.FIT_METHODS
@@ -135,38 +143,62 @@ def _zeta_true(lam, spec):
     return (-lam.real - _shift(spec)) / np.abs(lam)
 
 
+#: poly-reference estimate: poles of one neighbourhood whose shapes (residues over the rows and
+#: references) have a MAC below this are different modes (a close or repeated pair)
+SAME_MODE_MAC = 0.8
+#: ... if they lie more than this fraction of their half-power half-width ζ|λ| apart; closer, the
+#: pair is one pole of a repeated root
+RESOLVABLE = 0.1
+
+
 def _multiband_clusters(method, f, Y, orders, inner, *, auto_order=True, shift=0.0, pcs=False):
     """Stabilisation diagram of the band and clusters pooled over its sub-bands.
 
     Returns the band's diagram (for the report), the pooled clusters (a cluster dropped when it
-    lies within the neighbourhood of one that persists over more orders) and the diagrams of
-    the lower sub-bands (also for the report: the low modes stabilise there).
+    lies within the neighbourhood of one that persists over more orders — and, from a
+    poly-reference estimate (``Y`` 3-D: rows × references × lines), whose shape it shares)
+    and the diagrams of the lower sub-bands (also for the report: the low modes stabilise
+    there).
     """
+    from modaltool.fitting.stabilisation import mac_rows
+
+    poly = Y.ndim == 3 and method == "lscf"
+    n_ref = Y.shape[1] if poly else 1
+    mac = SAME_MODE_MAC if poly else None
     diagram, pooled, subs = None, [], []
     for lo, hi, keep_hi in _subbands(f, inner):
         sel = (f >= lo) & (f <= hi)
-        fs, Ys = (f, Y) if diagram is None else (f[sel], Y[:, sel])
+        fs, Ys = (f, Y) if diagram is None else (f[sel], Y[..., sel])
         if fs.size < 8:
             continue
         if diagram is None or not auto_order:
             ords = orders
         else:
             mo = min(orders[-1], _default_max_order(fs, Ys))
-            ords = [n for n in orders if n <= mo]
+            ords = [n for n in orders if n <= max(mo // n_ref, 8 if poly else 2)]
         per_order = _poles_per_order(method, fs, Ys, ords, pcs)
         d = stabilisation_diagram(per_order, (inner[0], min(inner[1], keep_hi)),
-                                  max_damping=MAX_DAMPING, sigma_shift=shift)
+                                  max_damping=MAX_DAMPING, sigma_shift=shift,
+                                  repeated_tol=RESOLVABLE if poly else None)
         if diagram is None:
             diagram = d
         else:
             subs.append(d)
-        pooled.extend(cluster_poles(d))
+        pooled.extend(cluster_poles(d, shape_mac=mac, repeated_tol=RESOLVABLE))
     pooled.sort(key=lambda c: (-c.n_orders, c.frequency_hz))
+    def apart(c, k):
+        d = abs(c.pole - k.pole)
+        if d > max(max(0.003, 0.25 * c.damping_ratio) * abs(c.pole),
+                   max(0.003, 0.25 * k.damping_ratio) * abs(k.pole)):
+            return True
+        # another shape, far enough for the LSFD to tell the two apart (closer: one pole,
+        # whose residue matrix of rank two says it is a repeated root, _split_repeated)
+        return (mac is not None and mac_rows(c.shape, k.shape) < mac
+                and d > RESOLVABLE * max(c.damping_ratio, k.damping_ratio) * abs(c.pole))
+
     kept = []
     for c in pooled:
-        r = max(0.003, 0.25 * c.damping_ratio) * abs(c.pole)
-        if all(abs(c.pole - k.pole) > max(r, max(0.003, 0.25 * k.damping_ratio) * abs(k.pole))
-               for k in kept):
+        if all(apart(c, k) for k in kept):
             kept.append(c)
     kept.sort(key=lambda c: c.frequency_hz)
     return diagram, kept, subs
@@ -234,6 +266,18 @@ def _drive_name(outputs, inputs) -> str:
     return "the driving point"
 
 
+def _driving_point_ok(acc, lam, report, res) -> tuple:
+    """Whether the channel pair named as the driving point behaves as one (its residues of the
+    reported modes, :func:`.checks.driving_point_verdict`), and the warning when not."""
+    drive = _drive_weights(acc.outputs, acc.inputs)
+    if drive is None:
+        return True, ""
+    verdict = driving_point_verdict(lam[report], res.residues[report], drive)
+    if verdict["ok"]:
+        return True, ""
+    return False, _drive_words(verdict, lam[report], _drive_name(acc.outputs, acc.inputs))
+
+
 def _drive_words(verdict, lam, name) -> str:
     """The one line that says why the driving point is not one."""
     bad = ", ".join(f"{abs(p) / (2 * math.pi):.4g}" for p in lam[verdict["wrong"]])
@@ -279,7 +323,9 @@ def compress(Y: np.ndarray, *, rel: float = 1e-3) -> tuple:
 
     Parameters
     ----------
-    Y : ndarray, complex, shape (n_frf, n_f)
+    Y : ndarray, complex, shape (n_frf, n_f) or (n_rows, n_ref, n_f)
+        FRFs; or the rows of a poly-reference estimate against their references (each
+        reference scaled to unit RMS first, the rows mixed, the references kept apart).
 
     Returns
     -------
@@ -288,12 +334,17 @@ def compress(Y: np.ndarray, *, rel: float = 1e-3) -> tuple:
     """
     if Y.shape[0] <= MAX_DIRECT_FRFS:
         return Y, False
+    tail = Y.shape[1:]
+    if Y.ndim == 3:  # rows × references: each reference to unit RMS, then the rows
+        c = np.sqrt(np.mean(np.abs(Y) ** 2, axis=(0, 2)))
+        Y = Y / np.where(c > 0, c, 1.0)[None, :, None]
+    Y = Y.reshape(Y.shape[0], -1)
     rms = np.sqrt(np.mean(np.abs(Y) ** 2, axis=1))
     Yn = Y[rms > 0] / rms[rms > 0, None]
     _, sv, vh = np.linalg.svd(Yn, full_matrices=False)
     k = int(min(MAX_PCS, max(MAX_DIRECT_FRFS, np.count_nonzero(sv >= rel * sv[0]))))
     k = min(k, sv.size)
-    return sv[:k, None] * vh[:k], True
+    return (sv[:k, None] * vh[:k]).reshape((k,) + tail), True
 
 
 def _half_widths(f, lam, spec, width=10.0):
@@ -425,7 +476,7 @@ def _merge_split(f, Y, quantity, lam, *, n_modes, shape_idx, dims=None, rounds=3
     return lam, merged_all
 
 
-def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, dims=None):
+def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, dims=None, refs=None):
     """Cluster centres → validated, refined poles.
 
     Returns
@@ -448,7 +499,8 @@ def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, dims=No
         keep, _ = eliminate(f, Y, cand, quantity, wk, n_modes=nm, shape_idx=shape_idx,
                             min_mpc=-np.inf)
         lam = _refine_eliminate(f, Y, quantity, cand[keep], n_modes=nm, shape_idx=shape_idx)
-    lam = _deflate(f, Y, quantity, lam, n_modes=nm, shape_idx=shape_idx, band=band)
+    lam = _deflate(f, Y, quantity, lam, n_modes=nm, shape_idx=shape_idx, band=band,
+                   dims=dims, refs=refs)
     lam, merged = _merge_split(f, Y, quantity, lam, n_modes=nm, shape_idx=shape_idx, dims=dims)
     fr = np.abs(lam) / (2 * math.pi)
     z = _zeta_true(lam, quantity)
@@ -570,22 +622,30 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
     return lam[np.argsort(np.abs(lam))], sorted(taken)
 
 
-def _deflate(f, Y, quantity, lam, *, n_modes, shape_idx, band, rounds=3):
+def _deflate(f, Y, quantity, lam, *, n_modes, shape_idx, band, rounds=3, dims=None,
+             refs=None):
     """Look for modes the first selection missed in what the model leaves unexplained.
 
     The residual FRFs (data − LSFD model) go through pLSCF, the stabilisation diagram and the
     clustering again; new cluster centres join the poles, all are refined together and the
     validation decides. Weak modes hidden beside strong ones and the second mode of a close pair
     show up this way; noise gives no persistent cluster, or none that passes the validation.
+    With several references (``refs``, ``dims`` = (n_out, n_in)) the residuals go through the
+    poly-reference estimate.
     """
+    poly = refs is not None and refs.n_ref > 1 and dims is not None
     if n_modes is not None and lam.size >= n_modes:
         return lam
     for _ in range(rounds):
         res = lsfd(f, Y, lam, quantity) if lam.size else None
         R = Y - res.fitted if res is not None else Y
         mo = min(40, _default_max_order(f, R))
-        _, cl, _ = _multiband_clusters("lscf", f, R, list(range(2, mo + 1, 2)), band,
-                                       shift=_shift(quantity))
+        ords, pcs = list(range(2, mo + 1, 2)), False
+        if poly:
+            R, pcs = compress(refs.rows(R, *dims))
+            ords = matrix_orders(ords, refs.n_ref)
+        _, cl, _ = _multiband_clusters("lscf", f, R, ords, band, shift=_shift(quantity),
+                                       pcs=pcs)
         new = np.array([c.pole for c in cl], complex)
         if new.size == 0:
             break
@@ -627,7 +687,7 @@ def _mode_fit_errors(f, Y, fitted, lam, names):
 
 
 def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = None,
-              near=None, max_order: int | None = None) -> ModalModel:
+              near=None, max_order: int | None = None, references=None) -> ModalModel:
     """Modes of an FRF set, automatically.
 
     Parameters
@@ -645,6 +705,12 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
         Keep the stable pole nearest each of these frequencies (Hz), and only those.
     max_order : int, optional
         Highest model (denominator) order; by default from the number of peaks (40 … 160).
+        With several references, the matrix orders go to ⌈max_order/n_ref⌉.
+    references : None, str or sequence of str, optional
+        References of the poly-reference pLSCF (:func:`.references.choose_references`):
+        by default the inputs, or by reciprocity the fixed sensors of a roving-hammer set
+        (the smaller side, with at least two of each); ``"inputs"``, ``"outputs"``,
+        ``"none"`` (one common denominator) or channel names.
 
     Returns
     -------
@@ -672,13 +738,13 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
     margin = 0.005 * b[1]
     inner = (b[0] + margin if b[0] > 0 else 0.0, b[1] - margin)
     spec = frf_model("accelerance", *record_timing(frf), tau_s=window_tau(frf.processing))
-    Yp, pcs = compress(Y)
+    refs, Yp, pcs, est_orders = _pole_rows(method, acc, sel, Y, references, orders)
     diagram, clusters, sub_diagrams = _multiband_clusters(
-        method, f, Yp, orders, inner, shift=_shift(spec), auto_order=max_order_opt is None,
+        method, f, Yp, est_orders, inner, shift=_shift(spec), auto_order=max_order_opt is None,
         pcs=pcs)
     shape_idx = _shape_index(n_out, n_in, acc.outputs, acc.inputs)
     lam, report, notes = _select(f, Y, spec, clusters, n_modes=n_modes, near=near,
-                                 shape_idx=shape_idx, band=inner, dims=(n_out, n_in))
+                                 shape_idx=shape_idx, band=inner, dims=(n_out, n_in), refs=refs)
     said = []  # data-quality findings: warned and kept in the report
 
     def say(text):
@@ -695,16 +761,15 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
     res = lsfd(f, Y, lam, spec)
     tau = window_tau(frf.processing)
 
-    drive = _drive_weights(acc.outputs, acc.inputs)
-    use_dp = True
-    if drive is not None:
-        verdict = driving_point_verdict(lam[report], res.residues[report], drive)
-        if not verdict["ok"]:
-            use_dp = False
-            say(_drive_words(verdict, lam[report], _drive_name(acc.outputs, acc.inputs)))
+    use_dp, text = _driving_point_ok(acc, lam, report, res)
+    if text:
+        say(text)
     modes, limited = _modes_of(acc, f, Y, spec, tau, lam, report, res, clusters, use_dp)
     modes, candidates, text = _judge(frf, acc, f, Y, sel, spec, lam, report, res, modes,
                                      shape_idx, asked=bool(near) or n_modes is not None)
+    if refs.n_ref > 1:  # two modes at one pole: only several references can tell
+        modes, more = _split_repeated(f, acc.H[..., sel], acc, modes, use_dp)
+        text = "; ".join(t for t in (text, more) if t)
     if text:
         say(text)
     for text in _quality_findings(f, limited, notes, len(modes), n_modes=n_modes, near=near):
@@ -717,15 +782,11 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
             "explain the FRFs poorly; check the stabilisation diagram and the overlay "
             "(fit --plot DIR)")
     if not near and n_modes is None:
-        missed = unexplained_peaks(f, acc.H[..., sel], res.fitted.reshape(n_out, n_in, -1),
-                                   np.abs(lam) / (2 * math.pi))
-        if missed:
-            lst = ",".join(f"{x:.4g}" for x in missed[:8])
-            say(f"CMIF peak{'s' if len(missed) > 1 else ''} at {lst} Hz "
-                f"{'are' if len(missed) > 1 else 'is'} not explained by the modes found; "
-                f"try --near {lst}, or a --band around {'them' if len(missed) > 1 else 'it'}")
+        text = _unexplained_words(f, acc.H[..., sel], res.fitted.reshape(n_out, n_in, -1), lam)
+        if text:
+            say(text)
     fit_meta = _fit_meta(frf, method, b, choice, orders, max_order, n_modes, near, diagram,
-                         clusters, spec, tot_err, f, notes)
+                         clusters, spec, tot_err, f, notes, refs, est_orders)
     stab = diagram.to_dict(clusters, [m.frequency_hz for m in modes])
     stab["sub_bands"] = [{k: v for k, v in d.to_dict().items()
                           if k in ("band_hz", "orders", "order", "frequency_hz", "damping_ratio",
@@ -789,6 +850,76 @@ def _judge(frf, acc, f, Y, sel, spec, lam, report, res, modes, shape_idx, *, ask
     return kept, cands, (f"{len(said)} doubtful pole{'s' if len(said) > 1 else ''} listed as "
                          "candidates, not modes: " + "; ".join(said)
                          + " (see candidates: in the report; --near F reports one as a mode)")
+
+
+#: a mode's residue matrix whose second singular value is at least this fraction of the first,
+#: where the second CMIF curve peaks too, holds two modes at one frequency (a repeated root)
+RANK_TWO = 0.1
+
+
+def _unexplained_words(f, H, fitted, lam) -> str:
+    """The warning for CMIF peaks the modes found do not explain (or "")."""
+    missed = unexplained_peaks(f, H, fitted, np.abs(lam) / (2 * math.pi))
+    if not missed:
+        return ""
+    lst = ",".join(f"{x:.4g}" for x in missed[:8])
+    return (f"CMIF peak{'s' if len(missed) > 1 else ''} at {lst} Hz "
+            f"{'are' if len(missed) > 1 else 'is'} not explained by the modes found; "
+            f"try --near {lst}, or a --band around {'them' if len(missed) > 1 else 'it'}")
+
+
+def _split_repeated(f, H, acc, modes, use_dp) -> tuple:
+    """Modes whose residue matrix ``R[out, in]`` has rank two: two modes at one frequency.
+
+    One pole of a single mode has a rank-one residue matrix, ``R = φ φ_refᵀ/(2jω_d)``; two
+    modes at one frequency (a repeated root, which no estimator can give as two poles apart)
+    add two such terms. When ``σ₂/σ₁ ≥`` :data:`RANK_TWO` and the second CMIF curve peaks
+    within the mode's half-power band (:func:`.checks.second_cmif_peak`: two references see
+    two modes there), the mode becomes two with the same pole, ``σ_k u_k v_kᴴ`` each scaled
+    as a mode of its own (an orthogonal basis of the pair's shapes: for a repeated root of a
+    symmetric structure any such basis is one of its sets of mode shapes). Returns the modes
+    and the warning to give (or "")."""
+    out, split = [], []
+    for m in modes:
+        R = np.asarray(m.residues, complex)
+        U, sv, Vh = np.linalg.svd(R)
+        half = max(m.damping_ratio, 0.002) * m.frequency_hz
+        if (sv.size < 2 or sv[0] == 0 or sv[1] < RANK_TWO * sv[0]
+                or not second_cmif_peak(f, H, m.frequency_hz - half, m.frequency_hz + half)):
+            out.append(m)
+            continue
+        split.append((m.frequency_hz, float(sv[1] / sv[0])))
+        for k in range(2):
+            Rk = sv[k] * np.outer(U[:, k], Vh[k])
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DataQualityWarning)
+                shape, mass, _ = scale_mode(m.pole, Rk, acc.outputs, acc.inputs,
+                                            driving_point=use_dp)
+            extra = {**(m.extra or {}), "repeated_root": True,
+                     "singular_value_ratio": float(f"{sv[1] / sv[0]:.4g}")}
+            out.append(m.with_(residues=Rk, shape=shape, modal_mass_kg=mass, mpc=mpc(shape),
+                               extra=extra))
+    if not split:
+        return modes, ""
+    lst = "; ".join(f"{fr:.5g} Hz (σ₂/σ₁ {r:.2g})" for fr, r in split)
+    return out, ("two modes at one frequency (a repeated root) at " + lst + ": the residue "
+                 "matrix has rank two and the second CMIF curve peaks there, so each is "
+                 "reported as two modes with the same pole (their shapes span the pair's)")
+
+
+def _pole_rows(method, acc, sel, Y, references, orders):
+    """The references (:func:`.references.choose_references`; one for an estimator other than
+    pLSCF), the rows the pole estimate fits (compressed), whether they are principal
+    components, and its orders (matrix orders with several references)."""
+    refs = choose_references(acc.outputs, acc.inputs, references, acc.H[..., sel])
+    if method != "lscf" and refs.n_ref > 1:
+        if refs.chosen == "given":
+            raise InputError(f"--references needs the pLSCF estimator, not {method}",
+                             hint="leave out --method, or --references")
+        refs = choose_references(acc.outputs, acc.inputs, "none")
+    Yp, pcs = compress(refs.rows(Y, acc.n_out, acc.n_in))
+    est_orders = orders if refs.n_ref == 1 else matrix_orders(orders, refs.n_ref)
+    return refs, Yp, pcs, est_orders
 
 
 def _drop_noise_poles(f, coherence, sel, lam, report, near):
@@ -931,7 +1062,7 @@ def _total_fit_error(f, Y, spec, lam, report, res) -> float:
 
 
 def _fit_meta(frf, method, b, choice, orders, max_order, n_modes, near, diagram, clusters, spec,
-              tot_err, f, notes) -> dict:
+              tot_err, f, notes, refs, est_orders) -> dict:
     """``meta["fit"]`` of :func:`fit_modes`: the settings and what the fit found."""
     tau = window_tau(frf.processing)
     fit_meta = {
@@ -949,6 +1080,9 @@ def _fit_meta(frf, method, b, choice, orders, max_order, n_modes, near, diagram,
         "coherence_in_band": _band_coherence(frf, b),
         "line_spacing_hz": float(f"{line_spacing(f):.6g}"),
     }
+    fit_meta["references"] = refs.to_dict()
+    if refs.n_ref > 1:
+        fit_meta["matrix_orders"] = [int(est_orders[0]), int(est_orders[-1])]
     if notes["merged_hz"]:
         fit_meta["merged_split_poles_hz"] = [float(f"{x:.6g}") for x in notes["merged_hz"]]
     if notes.get("recovered_hz"):

@@ -34,12 +34,16 @@ class PolesAtOrder:
         Poles λ (rad/s) with Im λ > 0 (stable and unstable).
     shapes : ndarray, complex, shape (k, n_frf)
         Residue of each FRF at each pole (in the form of the data; for the MAC criterion).
+    participation : ndarray, complex, shape (k, n_ref), or None
+        Participation vector of each pole over the references (poly-reference estimators;
+        None for a common-denominator fit).
     """
 
-    __slots__ = ("order", "poles", "shapes")
+    __slots__ = ("order", "poles", "shapes", "participation")
 
-    def __init__(self, order, poles, shapes):
+    def __init__(self, order, poles, shapes, participation=None):
         self.order, self.poles, self.shapes = order, poles, shapes
+        self.participation = participation
 
 
 def monic_solution(M: np.ndarray, n: int) -> np.ndarray:

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["StabilisationDiagram", "stabilisation_diagram", "cluster_poles", "Cluster",
-           "write_stabilisation_csv", "CRITERIA"]
+           "write_stabilisation_csv", "CRITERIA", "mac_rows"]
 
 #: default stability criteria
 CRITERIA = {"frequency": 0.01, "damping": 0.05, "mac": 0.98}
@@ -72,13 +72,22 @@ class StabilisationDiagram:
         }
 
 
-def _mac_rows(a: np.ndarray, b: np.ndarray) -> float:
+def mac_rows(a: np.ndarray, b: np.ndarray) -> float:
+    """MAC of two complex vectors, ``|aᴴb|²/(aᴴa·bᴴb)`` (0 when either is zero)."""
     den = np.vdot(a, a).real * np.vdot(b, b).real
     return float(abs(np.vdot(a, b)) ** 2 / den) if den > 0 else 0.0
 
 
+def _span_mac(a: np.ndarray, B: np.ndarray) -> float:
+    """Share of ``a``'s energy in the span of the rows of ``B`` (the MAC with a subspace)."""
+    Q, _ = np.linalg.qr(B.T)
+    den = np.vdot(a, a).real
+    return float(np.sum(np.abs(Q.conj().T @ a) ** 2) / den) if den > 0 else 0.0
+
+
 def stabilisation_diagram(per_order, band, *, criteria=None, max_damping: float = 0.2,
-                          sigma_shift: float = 0.0) -> StabilisationDiagram:
+                          sigma_shift: float = 0.0,
+                          repeated_tol: float | None = None) -> StabilisationDiagram:
     """Stability status of every pole in ``band`` against the previous order.
 
     Parameters
@@ -94,6 +103,10 @@ def stabilisation_diagram(per_order, band, *, criteria=None, max_damping: float 
     sigma_shift : float
         Decay rate 1/τ (1/s) an exponential window added to every pole: the damping limits
         apply to ``(−Re λ − sigma_shift)/|λ|``, the damping the pole will have once corrected.
+    repeated_tol : float, optional
+        Poly-reference estimates: previous poles within ``repeated_tol·ζ|λ|`` of the nearest
+        one are one repeated root, whose shapes are any basis of its subspace (it changes
+        from order to order); the shape criterion is then the MAC with that subspace.
 
     Returns
     -------
@@ -122,7 +135,12 @@ def stabilisation_diagram(per_order, band, *, criteria=None, max_damping: float 
             fq, zq = abs(q) / (2 * math.pi), -q.real / abs(q)
             okf = abs(fr[sel][i] - fq) / fq < crit["frequency"]
             okd = zq > 0 and abs(z - zq) / zq < crit["damping"]
-            okv = _mac_rows(sh[i], prev_shape[j]) > crit["mac"]
+            near = [j]
+            if repeated_tol is not None:
+                tol = max(repeated_tol * max(zq, 0.0), 1e-6) * abs(q)
+                near = np.flatnonzero(np.abs(prev_lam - q) <= tol)
+            okv = (mac_rows(sh[i], prev_shape[j]) if len(near) < 2
+                   else _span_mac(sh[i], prev_shape[near])) > crit["mac"]
             st.append("s" if okf and okd and okv else "d" if okf and okd else
                       "v" if okf and okv else "f" if okf else "o")
         orders.append(int(po.order))
@@ -166,7 +184,8 @@ class Cluster:
 
 
 def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = None,
-                  statuses=("s",), rel_tol: float = 0.003, damping_tol: float = 0.25) -> list:
+                  statuses=("s",), rel_tol: float = 0.003, damping_tol: float = 0.25,
+                  shape_mac: float | None = None, repeated_tol: float = 0.1) -> list:
     """Group stable poles across orders; clusters that span at least ``min_orders`` orders.
 
     Parameters
@@ -178,6 +197,12 @@ def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = Non
         Which statuses count as stable.
     rel_tol, damping_tol : float
         Neighbourhood radius ``max(rel_tol, damping_tol·ζ)·|λ|``.
+    shape_mac : float, optional
+        When given (a poly-reference estimate, whose shapes carry the participation over the
+        references), a pole is in another's neighbourhood only when their shapes' MAC is at
+        least this, or when they lie within ``repeated_tol·ζ|λ|`` (one repeated root,
+        whose shapes are any basis of its subspace): two modes of a close pair, both present
+        at each order, make two clusters instead of one.
 
     Returns
     -------
@@ -202,6 +227,12 @@ def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = Non
     radius = np.maximum(rel_tol, damping_tol * zeta) * np.abs(lam)
     dist = np.abs(lam[:, None] - lam[None, :])
     within = dist <= radius[:, None]
+    if shape_mac is not None:
+        V = np.array(sh_l)
+        norm = np.sum(np.abs(V) ** 2, axis=1)
+        norm[norm == 0] = 1.0
+        G = np.abs(V.conj() @ V.T) ** 2 / np.outer(norm, norm)
+        within &= (G >= shape_mac) | (dist <= repeated_tol * zeta[:, None] * np.abs(lam)[:, None])
     alive = np.ones(lam.size, bool)
     clusters = []
     while alive.any():

@@ -283,9 +283,11 @@ def scale_mode(pole: complex, residues: np.ndarray, outputs: Sequence[Channel],
 
     With ``R_jk = φ_j φ_k/(2j ω_d)`` (docs/references.md §2): at the driving point ``e`` of a reference
     ``k``, ``φ_e² = 2j ω_d R_ee`` and ``m = 1/Re(φ_e²)``; then ``φ_j = 2j ω_d R_jk / φ_e``.
-    For a tri-axial (several outputs) set the shape runs over the outputs for the first input with
-    a driving point; for a roving-hammer set (more inputs than outputs) over the inputs, from
-    the leading singular pair of the residue matrix when there are several sensors.
+    For a tri-axial (several outputs) set the shape runs over the outputs, from the leading
+    singular pair of the residue matrix when there are several references, scaled at the
+    reference whose driving-point residue is the largest; for a roving-hammer set (more inputs
+    than outputs) over the inputs, from the leading singular pair of the residue matrix when
+    there are several sensors.
 
     Parameters
     ----------
@@ -327,13 +329,18 @@ def scale_mode(pole: complex, residues: np.ndarray, outputs: Sequence[Channel],
                 ref_val = complex(w @ vec)
                 break
     else:
-        w, vec, ref_val = None, R[:, 0], None
+        # several references: every column is the same shape times that reference's
+        # participation, R ≈ s·u vᵀ; the column of the reference whose driving point the mode
+        # moves most scales it (a mode along +Y is scaled at the +Y driving point, not at +X)
+        if R.shape[0] > 1 and R.shape[1] > 1:
+            U, sv, Vh = np.linalg.svd(R)
+            R = sv[0] * np.outer(U[:, 0], Vh[0])
+        vec, ref_val = R[:, 0], None
         for k in range(len(inputs)):
             wk = driving_point_weights(outputs, inputs, k)
-            if wk is not None:
-                w, vec = wk, R[:, k]
+            if wk is not None and (ref_val is None or abs(wk @ R[:, k]) > abs(ref_val)):
+                vec = R[:, k]
                 ref_val = complex(wk @ vec)
-                break
     freq = abs(pole) / (2 * math.pi)
     if not driving_point:
         return 2j * wd * vec, None, float("nan")
