@@ -8,7 +8,7 @@ import click
 from modaltool.atomic import make_out_dir
 from modaltool.cli.options import (capture_options, choice, distinct_outputs, files_and_outputs, frf_options,
                                    handle_errors, jobs_option, json_option, parse_band, parse_exp_window,
-                                   parse_near, run_files)
+                                   parse_near, parse_references, run_files)
 from modaltool.cli.text import table
 from modaltool.registry import FIT_METHODS
 
@@ -24,6 +24,10 @@ from modaltool.registry import FIT_METHODS
 @click.option("--n-modes", type=int, help="Keep the N most significant modes.")
 @click.option("--near", metavar="F1,F2,...", help="Keep the stable pole nearest each frequency, Hz.")
 @click.option("--max-order", type=int, help="Highest model order (default: from the peak count).")
+@click.option("--references", metavar="auto|inputs|outputs|none|NAME,...",
+              help="References of the poly-reference pLSCF: auto (the inputs, or by "
+                   "reciprocity the fixed sensors of a roving-hammer set), a side, none (one "
+                   "common denominator), or channel names.")
 @click.option("--stabilisation", "stab_csv", type=click.Path(dir_okay=False),
               help="Write the stabilisation diagram as CSV (one input file only).")
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False), metavar="DIR",
@@ -43,7 +47,8 @@ from modaltool.registry import FIT_METHODS
 @jobs_option
 @json_option
 @handle_errors
-def fit(files, out, out_dir, method, band, n_modes, near, max_order, stab_csv, plot_dir, tags,
+def fit(files, out, out_dir, method, band, n_modes, near, max_order, references, stab_csv,
+        plot_dir, tags,
         ringdown, from_command, estimator, exp_window, force_window, keep_all, threshold,
         pretrigger_s, frame_s, holdoff_s, jobs, scheduler, as_json, **layout):
     """Modes of captures or FRF files: frequency, damping, modal mass, shape — automatically.
@@ -89,7 +94,8 @@ def fit(files, out, out_dir, method, band, n_modes, near, max_order, stab_csv, p
               summary_row=_fit_row, out=out, out_dir=out_dir, inputs=list(files),
               stab_csv=stab_csv, plot_dir=plot_dir, settings=_settings(), tags=tags_d,
               method=method, band=band_t, n_modes=n_modes, near=near_l, max_order=max_order,
-              estimator=estimator, frf_opts=frf_opts, layout=layout)
+              estimator=estimator, frf_opts=frf_opts, layout=layout,
+              references=parse_references(references))
 
 
 def _settings() -> dict:

@@ -330,6 +330,21 @@ def parse_band(value):
     return (lo, hi)
 
 
+def parse_references(text):
+    """``--references``: None (automatic), a side (``inputs``, ``outputs``, ``none``,
+    ``auto``) or a list of channel names (comma-separated)."""
+    if text is None:
+        return None
+    t = text.strip()
+    if t in ("auto", "inputs", "outputs", "none"):
+        return None if t == "auto" else t
+    names = [x.strip() for x in t.split(",") if x.strip()]
+    if not names:
+        raise click.BadParameter("give auto, inputs, outputs, none or channel names",
+                                 param_hint="--references")
+    return names
+
+
 def parse_near(value):
     if value is None:
         return None

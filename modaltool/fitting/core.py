@@ -33,6 +33,7 @@ import numpy as np
 from modaltool.errors import DataQualityWarning, FitError, InputError
 from modaltool.model.modal import ModalModel, Mode, modal_from_pole, mpc, scale_mode
 from modaltool.fitting.lscf import lscf
+from modaltool.fitting.mimo import reference_figures
 from modaltool.fitting.plscf import plscf
 from modaltool.fitting.references import choose_references, matrix_orders
 from modaltool.fitting.band import choose_band, fit_band, has_coherence
@@ -198,8 +199,11 @@ def _multiband_clusters(method, f, Y, orders, inner, *, auto_order=True, shift=0
 
     kept = []
     for c in pooled:
-        if all(apart(c, k) for k in kept):
+        close = [k for k in kept if not apart(c, k)]
+        if not close:
             kept.append(c)
+        elif mac is not None and mac_rows(c.shape, close[0].shape) < mac:
+            close[0].multiplicity = 2  # another shape at the same place: a repeated root
     kept.sort(key=lambda c: c.frequency_hz)
     return diagram, kept, subs
 
@@ -764,11 +768,11 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
     use_dp, text = _driving_point_ok(acc, lam, report, res)
     if text:
         say(text)
-    modes, limited = _modes_of(acc, f, Y, spec, tau, lam, report, res, clusters, use_dp)
+    modes, limited = _modes_of(acc, f, Y, spec, tau, lam, report, res, clusters, use_dp, refs)
     modes, candidates, text = _judge(frf, acc, f, Y, sel, spec, lam, report, res, modes,
                                      shape_idx, asked=bool(near) or n_modes is not None)
     if refs.n_ref > 1:  # two modes at one pole: only several references can tell
-        modes, more = _split_repeated(f, acc.H[..., sel], acc, modes, use_dp)
+        modes, more = _split_repeated(f, acc.H[..., sel], acc, modes, use_dp, refs, clusters)
         text = "; ".join(t for t in (text, more) if t)
     if text:
         say(text)
@@ -868,14 +872,16 @@ def _unexplained_words(f, H, fitted, lam) -> str:
             f"try --near {lst}, or a --band around {'them' if len(missed) > 1 else 'it'}")
 
 
-def _split_repeated(f, H, acc, modes, use_dp) -> tuple:
-    """Modes whose residue matrix ``R[out, in]`` has rank two: two modes at one frequency.
+def _split_repeated(f, H, acc, modes, use_dp, refs, clusters) -> tuple:
+    """Modes that are two at one frequency (a repeated root).
 
-    One pole of a single mode has a rank-one residue matrix, ``R = φ φ_refᵀ/(2jω_d)``; two
-    modes at one frequency (a repeated root, which no estimator can give as two poles apart)
-    add two such terms. When ``σ₂/σ₁ ≥`` :data:`RANK_TWO` and the second CMIF curve peaks
-    within the mode's half-power band (:func:`.checks.second_cmif_peak`: two references see
-    two modes there), the mode becomes two with the same pole, ``σ_k u_k v_kᴴ`` each scaled
+    The poly-reference estimate gives a repeated root as two poles at one place with two
+    participation vectors, at most orders (its cluster's ``multiplicity`` 2); the two are one
+    pole to the LSFD (which cannot tell them apart), whose residue matrix then has rank two:
+    one mode has ``R = φ φ_refᵀ/(2jω_d)``, two add two such terms. When the estimate said so,
+    ``σ₂/σ₁ ≥`` :data:`RANK_TWO` and the second CMIF curve peaks within the mode's
+    half-power band (:func:`.checks.second_cmif_peak`: two references see two modes there),
+    the mode becomes two with the same pole, ``σ_k u_k v_kᴴ`` each scaled
     as a mode of its own (an orthogonal basis of the pair's shapes: for a repeated root of a
     symmetric structure any such basis is one of its sets of mode shapes). Returns the modes
     and the warning to give (or "")."""
@@ -888,6 +894,10 @@ def _split_repeated(f, H, acc, modes, use_dp) -> tuple:
                 or not second_cmif_peak(f, H, m.frequency_hz - half, m.frequency_hz + half)):
             out.append(m)
             continue
+        if not any(c.multiplicity > 1 and abs(c.pole - m.pole) <= 2 * half * 2 * math.pi
+                   for c in clusters):
+            out.append(m)
+            continue
         split.append((m.frequency_hz, float(sv[1] / sv[0])))
         for k in range(2):
             Rk = sv[k] * np.outer(U[:, k], Vh[k])
@@ -896,7 +906,8 @@ def _split_repeated(f, H, acc, modes, use_dp) -> tuple:
                 shape, mass, _ = scale_mode(m.pole, Rk, acc.outputs, acc.inputs,
                                             driving_point=use_dp)
             extra = {**(m.extra or {}), "repeated_root": True,
-                     "singular_value_ratio": float(f"{sv[1] / sv[0]:.4g}")}
+                     "singular_value_ratio": float(f"{sv[1] / sv[0]:.4g}"),
+                     **reference_figures(m.pole, Rk, acc.outputs, acc.inputs, refs)}
             out.append(m.with_(residues=Rk, shape=shape, modal_mass_kg=mass, mpc=mpc(shape),
                                extra=extra))
     if not split:
@@ -980,9 +991,11 @@ def _band_data(frf, band):
     return choice, acc, sel, f, Y
 
 
-def _modes_of(acc, f, Y, spec, tau, lam, report, res, clusters, use_dp):
-    """The reported modes (window's damping removed, scaled, with their fit errors) and the
-    frequencies of those whose damping the line spacing limits."""
+def _modes_of(acc, f, Y, spec, tau, lam, report, res, clusters, use_dp, refs):
+    """The reported modes (window's damping removed, scaled, with their fit errors; with
+    several references their participation, the MAC between the references' shapes and the
+    modal mass at each driving point, :func:`.mimo.reference_figures`) and the frequencies of
+    those whose damping the line spacing limits."""
     n_out, n_in = acc.n_out, acc.n_in
     names = [f"{o.name}/{i.name}" if n_in > 1 else o.name for o in acc.outputs
              for i in acc.inputs]
@@ -1021,6 +1034,8 @@ def _modes_of(acc, f, Y, spec, tau, lam, report, res, clusters, use_dp):
             extra["n_orders"] = int(max(cl.n_orders for cl in c))
         if not math.isnan(complexity):
             extra["driving_point_complexity"] = float(f"{complexity:.4g}")
+        if refs.n_ref > 1:
+            extra.update(reference_figures(p_true, R, acc.outputs, acc.inputs, refs))
         if narrow[r]:
             extra["resolution_limited"] = True
             limited.append(fn)

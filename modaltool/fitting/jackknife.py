@@ -58,7 +58,8 @@ def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, frf_o
         Further options of :func:`~modaltool.measure.frf.estimate_frf` (``exp_window``,
         ``force_window``, ``keep_all``, trigger settings).
     **fit_opts
-        ``method``, ``band``, ``n_modes``, ``near``, ``max_order`` of :func:`fit_modes`.
+        ``method``, ``band``, ``n_modes``, ``near``, ``max_order``, ``references`` of
+        :func:`fit_modes`.
 
     Returns
     -------

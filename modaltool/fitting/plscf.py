@@ -16,13 +16,14 @@ size ``(n+1)n_i``. Every block is Toeplitz in z^(l−k): ``R`` from ``Re Σ z^d`
 lines × order for the sums plus outputs × (order·n_i)² for the reduction, and every lower order
 takes the leading blocks of the highest (one Cholesky factor of R for all of them).
 
-The poles are the eigenvalues ``z_r`` of the block companion matrix of ``Σ α_kᵀ z^k``; its
-eigenvectors begin with the **participation vectors** ``l_r`` (``l_rᵀ A(z_r) = 0``). Near a pole
-``A(z)⁻¹ ≈ u_r l_rᵀ / ((lᵀA'(z_r)u) (z − z_r))`` with ``A(z_r) u_r = 0``, so the residue of
-output ``o`` is ``ψ_or l_rᵀ`` with ``ψ_or = B_o(z_r) u_r / (l_rᵀ A'(z_r) u_r)``, divided by
-``Δt z_r`` in the s-domain: a rank-one residue matrix, one shape and one participation vector
-per pole. Two modes at one frequency (a repeated root) are two poles with their own
-participation vectors, which a common scalar denominator cannot give.
+The poles are the eigenvalues ``z_r`` of the block companion matrix ``C`` of
+``P(z) = Σ α_kᵀ z^k``; its right eigenvectors begin with the **participation vectors** ``l_r``
+(``l_rᵀ A(z_r) = 0``) and its left ones (the rows of ``V⁻¹``) end with ``y_r`` (``A(z_r) y_r =
+0``), paired so that ``A(z)⁻¹ = Σ_r y_r l_rᵀ/(z − z_r)`` (``P(z)⁻¹ = E₁ᵀ(zI − C)⁻¹E_n``, the
+last block row of ``zI − C`` holding ``P``). The residue of output ``o`` is ``ψ_or l_rᵀ`` with
+``ψ_or = B_o(z_r) y_r``, divided by ``Δt z_r`` in the s-domain: a rank-one residue matrix, one
+shape and one participation vector per pole. Two modes at one frequency (a repeated root) are
+two poles with their own participation vectors, which a common scalar denominator cannot give.
 
 With ``n_i = 1`` the model is the common-denominator one of :func:`.lscf.lscf`, and so are its
 poles (a test checks it).
@@ -113,11 +114,11 @@ def plscf(frequency_hz, H, orders, *, output_weights=None) -> list:
     for n in each(orders, "fit: model orders"):
         M, numerators = reduced(n)
         theta = _monic_matrix(M, n, n_i)  # ((n+1)·n_i, n_i)
-        lam, zr, lvec = _companion_poles(theta, n, n_i, dt)
+        lam, zr, lvec, yvec = _companion_poles(theta, n, n_i, dt)
         beta = numerators(theta)  # (n_o, n+1, n_i)
-        shapes, part = _residues(theta, beta, zr, lvec, n, n_i, dt)
+        shapes = _residues(beta, zr, lvec, yvec, n, dt)
         shapes = shapes * c_out[None, :, None] * c_in[None, None, :]
-        part = part * c_in[None, :]
+        part = lvec * c_in[None, :]
         norm = np.linalg.norm(part, axis=1)
         norm[norm == 0] = 1.0
         out.append(PolesAtOrder(n, lam, np.nan_to_num(shapes.reshape(lam.size, n_o * n_i)),
@@ -184,8 +185,10 @@ def _monic_matrix(M: np.ndarray, n: int, n_i: int) -> np.ndarray:
 
 
 def _companion_poles(theta, n, n_i, dt):
-    """Poles (rad/s, Im > 0, by frequency), their z and participation vectors l (unit norm)
-    from the block companion matrix of ``Σ α_kᵀ z^k``."""
+    """Poles (rad/s, Im > 0, by frequency), their z, and the first block of each right and the
+    last block of each left eigenvector (``V⁻¹``) of the block companion matrix of
+    ``P(z) = Σ α_kᵀ z^k``: ``P(z)⁻¹ = E₁ᵀ(zI − C)⁻¹E_n = Σ_r l_r y_rᵀ/(z − z_r)``, so
+    ``A(z)⁻¹ = Σ_r y_r l_rᵀ/(z − z_r)`` — paired exactly, also for two poles at one place."""
     nn = n * n_i
     C = np.zeros((nn, nn))
     if n > 1:
@@ -193,35 +196,28 @@ def _companion_poles(theta, n, n_i, dt):
     for k in range(n):
         C[nn - n_i:, k * n_i:(k + 1) * n_i] = -theta[k * n_i:(k + 1) * n_i].T
     zr, V = np.linalg.eig(C)
+    try:
+        Vinv = np.linalg.inv(V)
+    except np.linalg.LinAlgError:
+        Vinv = np.linalg.pinv(V)
     ok = np.abs(zr) > 0
-    zr, V = zr[ok], V[:, ok]
-    lam = np.log(zr.astype(complex)) / dt
-    keep = lam.imag > 0
-    lam, zr, V = lam[keep], zr[keep], V[:, keep]
-    idx = np.argsort(lam.imag)
-    lvec = V[:n_i, idx].T  # (n_p, n_i)
-    return lam[idx], zr[idx], lvec
+    lam = np.full(zr.shape, complex(np.nan))
+    lam[ok] = np.log(zr[ok].astype(complex)) / dt
+    keep = ok & (lam.imag > 0)
+    idx = np.flatnonzero(keep)[np.argsort(lam.imag[keep])]
+    return lam[idx], zr[idx], V[:n_i, idx].T, Vinv[idx, nn - n_i:]
 
 
-def _residues(theta, beta, zr, lvec, n, n_i, dt):
-    """Residues ``ψ_or l_r`` (s-domain, scaled data) of every output at every pole, shape
-    (n_p, n_o, n_i), and the participation vectors (n_p, n_i)."""
-    n_p = zr.size
-    if n_p == 0:
-        return np.zeros((0, beta.shape[0], n_i), complex), np.zeros((0, n_i), complex)
+def _residues(beta, zr, lvec, yvec, n, dt):
+    """Residues ``B_o(z_r) y_r l_rᵀ/(Δt z_r)`` (s-domain, scaled data) of every output at
+    every pole, shape (n_p, n_o, n_i)."""
+    n_i = lvec.shape[1] if lvec.ndim == 2 else beta.shape[2]
+    if zr.size == 0:
+        return np.zeros((0, beta.shape[0], n_i), complex)
     k = np.arange(n + 1)
-    alpha = theta.reshape(n + 1, n_i, n_i)
     Zp = zr[:, None] ** k[None, :]  # (n_p, n+1)
-    A = np.einsum("pk,kij->pij", Zp, alpha)
-    dZ = np.zeros_like(Zp)
-    dZ[:, 1:] = k[None, 1:] * zr[:, None] ** (k[None, 1:] - 1)
-    dA = np.einsum("pk,kij->pij", dZ, alpha)
-    # right null vector u of A(z_r): the smallest right singular vector
-    _, _, vh = np.linalg.svd(A)
-    u = vh[:, -1, :].conj()  # (n_p, n_i)
-    den = np.einsum("pi,pij,pj->p", lvec, dA, u)
     B = np.einsum("okj,pk->poj", beta, Zp)  # (n_p, n_o, n_i): B_o(z_r)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        psi = np.einsum("poj,pj->po", B, u) / (den * dt * zr)[:, None]
-    res = psi[:, :, None] * lvec[:, None, :]
-    return np.nan_to_num(res), lvec
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        psi = np.einsum("poj,pj->po", B, yvec) / (dt * zr)[:, None]
+        res = np.nan_to_num(psi)[:, :, None] * lvec[:, None, :]
+    return np.nan_to_num(res)

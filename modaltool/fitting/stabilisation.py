@@ -78,13 +78,6 @@ def mac_rows(a: np.ndarray, b: np.ndarray) -> float:
     return float(abs(np.vdot(a, b)) ** 2 / den) if den > 0 else 0.0
 
 
-def _span_mac(a: np.ndarray, B: np.ndarray) -> float:
-    """Share of ``a``'s energy in the span of the rows of ``B`` (the MAC with a subspace)."""
-    Q, _ = np.linalg.qr(B.T)
-    den = np.vdot(a, a).real
-    return float(np.sum(np.abs(Q.conj().T @ a) ** 2) / den) if den > 0 else 0.0
-
-
 def stabilisation_diagram(per_order, band, *, criteria=None, max_damping: float = 0.2,
                           sigma_shift: float = 0.0,
                           repeated_tol: float | None = None) -> StabilisationDiagram:
@@ -104,9 +97,9 @@ def stabilisation_diagram(per_order, band, *, criteria=None, max_damping: float 
         Decay rate 1/τ (1/s) an exponential window added to every pole: the damping limits
         apply to ``(−Re λ − sigma_shift)/|λ|``, the damping the pole will have once corrected.
     repeated_tol : float, optional
-        Poly-reference estimates: previous poles within ``repeated_tol·ζ|λ|`` of the nearest
-        one are one repeated root, whose shapes are any basis of its subspace (it changes
-        from order to order); the shape criterion is then the MAC with that subspace.
+        Poly-reference estimates: poles of one order within ``repeated_tol·ζ|λ|`` of each
+        other are one repeated root, whose split into two rank-one residues changes from
+        order to order while their sum does not; the shape criterion then compares the sums.
 
     Returns
     -------
@@ -135,12 +128,14 @@ def stabilisation_diagram(per_order, band, *, criteria=None, max_damping: float 
             fq, zq = abs(q) / (2 * math.pi), -q.real / abs(q)
             okf = abs(fr[sel][i] - fq) / fq < crit["frequency"]
             okd = zq > 0 and abs(z - zq) / zq < crit["damping"]
-            near = [j]
+            a, b = sh[i], prev_shape[j]
             if repeated_tol is not None:
                 tol = max(repeated_tol * max(zq, 0.0), 1e-6) * abs(q)
-                near = np.flatnonzero(np.abs(prev_lam - q) <= tol)
-            okv = (mac_rows(sh[i], prev_shape[j]) if len(near) < 2
-                   else _span_mac(sh[i], prev_shape[near])) > crit["mac"]
+                now = np.abs(lam - p) <= tol
+                before = np.abs(prev_lam - q) <= tol
+                if now.sum() >= 2 and before.sum() >= 2:
+                    a, b = sh[now].sum(axis=0), prev_shape[before].sum(axis=0)
+            okv = mac_rows(a, b) > crit["mac"]
             st.append("s" if okf and okd and okv else "d" if okf and okd else
                       "v" if okf and okv else "f" if okf else "o")
         orders.append(int(po.order))
@@ -159,6 +154,9 @@ class Cluster:
     pole: complex
     members: list = field(default_factory=list)  # (order, pole)
     shape: np.ndarray | None = None
+    #: 2 when most of its orders hold a second pole at the same place with another shape (a
+    #: repeated root of a poly-reference estimate), else 1
+    multiplicity: int = 1
 
     @property
     def frequency_hz(self) -> float:
@@ -249,13 +247,20 @@ def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = Non
             j = cand[np.argmin(dist[best, cand])]
             members.append(j)
         members = np.array(members)
+        mult = 1
+        if shape_mac is not None:  # orders with a second pole here, of another shape
+            twin = (dist[members] <= repeated_tol * zeta[members, None] * np.abs(lam[members, None]))
+            twin &= (ordk[None, :] == ordk[members, None]) & alive[None, :]
+            twin &= G[members] < shape_mac
+            n_twin = int(np.count_nonzero(twin.any(axis=1)))
+            mult = 2 if n_twin >= max(2, 0.5 * members.size) else 1
         # centre: median frequency and damping
         wn = np.median(np.abs(lam[members]))
         z = np.median(zeta[members])
         centre = complex(-z * wn, wn * math.sqrt(1 - z * z))
         top = members[np.argmax(ordk[members])]
         clusters.append(Cluster(centre, [(diagram.orders[ordk[j]], complex(lam[j]))
-                                         for j in members], np.asarray(sh_l[top])))
+                                         for j in members], np.asarray(sh_l[top]), mult))
         alive[members] = False
         # a pole that was within the neighbourhood but not taken is dropped too: it belongs to
         # this mode's scatter (one per order was kept)

@@ -13,7 +13,7 @@ __all__ = ["fit_file", "fit_job", "shape_direction", "mode_rows", "with_run_meta
 
 
 def fit_file(path, *, method: str = "lscf", band=None, n_modes=None, near=None, max_order=None,
-             estimator: str = "H1", frf_opts=None, layout=None):
+             estimator: str = "H1", frf_opts=None, layout=None, references=None):
     """Modes of a capture or FRF file.
 
     A capture (HDF5 or CSV) goes through :func:`~modaltool.fitting.fit_capture` (FRFs with their
@@ -23,7 +23,7 @@ def fit_file(path, *, method: str = "lscf", band=None, n_modes=None, near=None, 
     Parameters
     ----------
     path : path-like
-    method, band, n_modes, near, max_order
+    method, band, n_modes, near, max_order, references
         As :func:`~modaltool.fitting.fit_modes`.
     estimator : str
         FRF estimator for a capture.
@@ -49,7 +49,8 @@ def fit_file(path, *, method: str = "lscf", band=None, n_modes=None, near=None, 
     from modaltool.jobs.measure import file_sha256
     from modaltool.fitting import fit_capture, fit_modes
 
-    fit_opts = dict(method=method, band=band, n_modes=n_modes, near=near, max_order=max_order)
+    fit_opts = dict(method=method, band=band, n_modes=n_modes, near=near, max_order=max_order,
+                    references=references)
     try:
         kind = file_kind(path)
         if kind == "frf":
@@ -131,7 +132,8 @@ def mode_rows(model) -> tuple:
 
 def fit_job(path, *, out=None, out_dir=None, inputs=(), stab_csv=None, plot_dir=None,
             settings=None, tags=None, method: str = "lscf", band=None, n_modes=None, near=None,
-            max_order=None, estimator: str = "H1", frf_opts=None, layout=None) -> dict:
+            max_order=None, estimator: str = "H1", frf_opts=None, layout=None,
+            references=None) -> dict:
     """``modaltool fit`` for one file: fit, write the report (and the stabilisation CSV and
     figures when asked), return a JSON-able summary with the mode table.
 
@@ -149,7 +151,7 @@ def fit_job(path, *, out=None, out_dir=None, inputs=(), stab_csv=None, plot_dir=
         The options the run used (recorded in the report as ``settings``).
     tags : dict, optional
         ``KEY: value`` the user gave (``--tag``), recorded in the report as ``tags``.
-    method, band, n_modes, near, max_order, estimator, frf_opts, layout
+    method, band, n_modes, near, max_order, estimator, frf_opts, layout, references
         As :func:`fit_file`.
     """
     from modaltool.atomic import atomic_output, check_output_path
@@ -163,7 +165,8 @@ def fit_job(path, *, out=None, out_dir=None, inputs=(), stab_csv=None, plot_dir=
         if p is not None:
             check_output_path(p, inputs)
     model = fit_file(path, method=method, band=band, n_modes=n_modes, near=near,
-                     max_order=max_order, estimator=estimator, frf_opts=frf_opts, layout=layout)
+                     max_order=max_order, estimator=estimator, frf_opts=frf_opts, layout=layout,
+                     references=references)
     model = with_run_meta(model, settings, tags)
     if target is not None:
         write_report(model, target, inputs=inputs)
