@@ -14,8 +14,8 @@ import numpy as np
 from modaltool.errors import InputError
 from modaltool.units import PHYSICAL, QUANTITIES
 
-__all__ = ["Channel", "Capture", "CaptureLike", "SampledRecord", "parse_direction", "direction_label",
-           "readonly"]
+__all__ = ["Channel", "Capture", "MultiInputCapture", "CaptureLike", "SampledRecord", "parse_direction",
+           "direction_label", "readonly"]
 
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
@@ -264,6 +264,119 @@ class Capture(SampledRecord):
         """Samples per hit."""
         return int(self.force.shape[1])
 
+
+
+@dataclass(frozen=True)
+class MultiInputCapture(SampledRecord):
+    """A capture with several force channels: one continuous record of random (or any
+    broadband) excitation from several shakers, or a hammer and a second exciter.
+
+    It is not cut into hits: its FRFs are averaged over Welch frames
+    (:func:`modaltool.measure.mimo.estimate_mimo_frf`). A capture with one force channel and hits
+    is a :class:`Capture`.
+
+    Parameters
+    ----------
+    fs : float
+        Sample rate, Hz.
+    force : ndarray, shape (n_in, n)
+        Force of each exciter, N.
+    response : ndarray, shape (n_ch, n)
+        Responses, in the SI unit of each channel's quantity.
+    force_channels : tuple of Channel
+        One per force channel (point and direction where each exciter pushes); names unique.
+    response_channels : tuple of Channel
+        One per response channel; names unique.
+    meta : mapping
+        What the file said besides the data.
+
+    Examples
+    --------
+    >>> f = np.random.default_rng(0).standard_normal((2, 64))
+    >>> cap = MultiInputCapture(64.0, f, f[:1] + f[1:], (Channel("", "a", "+X", "force"),
+    ...     Channel("", "b", "+Y", "force")), (Channel.from_name("a:+X", "acceleration"),))
+    >>> cap.n_inputs, cap.n_samples, cap.duration
+    (2, 64, 1.0)
+    """
+
+    fs: float
+    force: np.ndarray
+    response: np.ndarray
+    force_channels: tuple
+    response_channels: tuple
+    meta: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        try:
+            fs = float(self.fs)
+        except (TypeError, ValueError):
+            raise InputError(f"sample rate must be a number, got {self.fs!r}") from None
+        if not math.isfinite(fs) or fs <= 0:
+            raise InputError(f"sample rate must be a positive number of Hz, got {self.fs!r}",
+                             hint="give the sample rate")
+        object.__setattr__(self, "fs", fs)
+        force = np.asarray(self.force, dtype=float)
+        response = np.asarray(self.response, dtype=float)
+        if response.ndim == 1:
+            response = response[None, :]
+        if force.ndim != 2 or response.ndim != 2:
+            raise InputError(f"force must be (n_in, n) and response (n_ch, n) for a multi-input "
+                             f"capture, got {force.shape} and {response.shape}",
+                             hint="store one continuous record per channel")
+        if response.shape[1] != force.shape[1]:
+            raise InputError(f"force {force.shape} and response {response.shape} differ in "
+                             "samples", hint="every channel needs the same length")
+        fchans, chans = tuple(self.force_channels), tuple(self.response_channels)
+        _check_multi_channels(fchans, chans, force.shape[0], response.shape[0])
+        if force.shape[1] < 16:
+            raise InputError(f"too few samples ({force.shape[1]})",
+                             hint="a record needs at least 16 samples")
+        for label, a, cs in (("force", force, fchans), ("response", response, chans)):
+            if not np.all(np.isfinite(a)):
+                bad = np.argwhere(~np.isfinite(a))[0]
+                raise InputError(f"{label} channel {cs[bad[0]].name!r} holds NaN or inf",
+                                 hint="remove or repair the bad samples")
+        object.__setattr__(self, "force", readonly(force))
+        object.__setattr__(self, "response", readonly(response))
+        object.__setattr__(self, "force_channels", fchans)
+        object.__setattr__(self, "response_channels", chans)
+        object.__setattr__(self, "meta", dict(self.meta))
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of force channels."""
+        return int(self.force.shape[0])
+
+    @property
+    def n_samples(self) -> int:
+        """Samples in the record."""
+        return int(self.force.shape[1])
+
+    @property
+    def input_names(self) -> tuple:
+        """Names of the force channels."""
+        return tuple(c.name for c in self.force_channels)
+
+
+def _check_multi_channels(fchans, chans, n_in: int, n_ch: int) -> None:
+    """Refuse force and response channels of a :class:`MultiInputCapture` that do not match its
+    arrays, repeat a name or (forces) do not measure force."""
+    if len(fchans) != n_in:
+        raise InputError(f"{n_in} force channels but {len(fchans)} names")
+    if len(chans) != n_ch:
+        raise InputError(f"{n_ch} response channels but {len(chans)} names")
+    if not fchans or not chans:
+        raise InputError("a multi-input capture needs a force and a response channel",
+                         hint="add at least one of each")
+    for label, cs in (("force", fchans), ("response", chans)):
+        names = [c.name for c in cs]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise InputError(f"duplicate {label} channel name {dup[0]!r}",
+                             hint="give each channel its own name")
+    for c in fchans:
+        if c.quantity != "force":
+            raise InputError(f"force channel {c.name!r} measures {c.quantity}, not force")
 
 
 @runtime_checkable

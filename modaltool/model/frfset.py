@@ -34,6 +34,23 @@ class FRFSet:
         Steps and parameters that made the set (hits kept and rejected, windows, version).
     sample_rate : float or None
         Sample rate of the capture, Hz.
+    meta : dict
+        What else is known (source, hits, excited band, ...).
+    multiple_coherence : ndarray, float, shape (n_out, n_f), optional
+        Multiple coherence of each output with all the inputs together, 0 … 1 (a set made from
+        several simultaneous inputs, :mod:`modaltool.measure.mimo`); None otherwise.
+    partial_coherence : ndarray, float, shape (n_out, n_in, n_f), optional
+        Partial coherence of each output with each input, the other inputs removed; None
+        when not measured.
+
+    Examples
+    --------
+    >>> f = np.array([1.0, 2.0])
+    >>> s = FRFSet(f, np.ones((1, 2, 2)), np.full((1, 2, 2), 0.5), (Channel.from_name("a:+X",
+    ...     "acceleration"),), (Channel("", "a", "+X", "force"), Channel("", "b", "+X", "force")),
+    ...     multiple_coherence=[[0.99, 0.98]])
+    >>> s.fit_coherence[0, :, 0]
+    array([0.99, 0.99])
     """
 
     frequency: np.ndarray
@@ -47,6 +64,8 @@ class FRFSet:
     processing: tuple = ()
     sample_rate: float | None = None
     meta: dict = field(default_factory=dict)
+    multiple_coherence: np.ndarray | None = None
+    partial_coherence: np.ndarray | None = None
 
     def __post_init__(self):
         f = np.asarray(self.frequency, dtype=float)
@@ -86,6 +105,26 @@ class FRFSet:
         object.__setattr__(self, "inputs", ins)
         object.__setattr__(self, "n_averages", n_avg)
         object.__setattr__(self, "processing", tuple(self.processing))
+        for name, shape in (("multiple_coherence", (H.shape[0], H.shape[2])),
+                            ("partial_coherence", H.shape)):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _checked_coherence(value, shape, name))
+
+    @property
+    def fit_coherence(self) -> np.ndarray:
+        """The coherence ``(n_out, n_in, n_f)`` that tells noise from signal in a fit: the
+        multiple coherence of each output, the same for every input, when the set has it, else
+        the ordinary coherence.
+
+        With several simultaneous (and partly correlated) inputs the ordinary coherence of one
+        pair is low wherever another input drives the output too, even with no noise at all;
+        the multiple coherence is 1 minus the share of the output that no input explains.
+        """
+        if self.multiple_coherence is None:
+            return self.coherence
+        out = np.broadcast_to(self.multiple_coherence[:, None, :], self.H.shape)
+        return readonly(out)
 
     @property
     def n_out(self) -> int:
@@ -118,7 +157,23 @@ class FRFSet:
                              f"({self.frequency[0]:g} to {self.frequency[-1]:g} Hz)",
                              hint="choose a band inside the measured range")
         return replace(self, frequency=self.frequency[sel], H=self.H[..., sel],
-                       coherence=self.coherence[..., sel])
+                       coherence=self.coherence[..., sel],
+                       multiple_coherence=None if self.multiple_coherence is None
+                       else self.multiple_coherence[..., sel],
+                       partial_coherence=None if self.partial_coherence is None
+                       else self.partial_coherence[..., sel])
+
+
+def _checked_coherence(value, shape, name) -> np.ndarray:
+    """``value`` as a read-only float array of ``shape`` in [0, 1] (rounding clipped)."""
+    coh = np.asarray(value, dtype=float)
+    if coh.shape != tuple(shape):
+        raise InputError(f"{name} must have shape {tuple(shape)}, got {coh.shape}")
+    if not np.all(np.isfinite(coh)):
+        raise InputError(f"{name} holds NaN or inf", hint="repair or drop the bad lines")
+    if np.any(coh < -1e-12) or np.any(coh > 1 + 1e-9):
+        raise InputError(f"{name} must lie in [0, 1]")
+    return readonly(np.clip(coh, 0.0, 1.0))
 
 
 def _check_channels(outs, ins, shape) -> None:
