@@ -33,7 +33,8 @@ from modaltool.io.units import ChannelUnits
 from modaltool.urls import as_path, is_url, local_copy, open_binary
 
 __all__ = ["FORMATS", "Format", "register_format", "read_capture", "write_capture",
-           "read_frf", "write_frf", "file_kind", "detect_format"]
+           "read_frf", "write_frf", "file_kind", "detect_format", "is_multi_input",
+           "read_multi_capture"]
 
 
 @dataclass(frozen=True)
@@ -250,6 +251,48 @@ def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
     return cap
 
 
+def is_multi_input(path, allow_external: bool = False) -> bool:
+    """True when ``path`` is a capture with several force channels (HDF5, docs/design.md §4.1:
+    ``force`` ``(n_in, n)`` with a ``channels`` attribute); False for every other file."""
+    fmt = detect_format(path)
+    if fmt.name != "hdf5":
+        return False
+    with reading(path, "the HDF5 file"), _readable(path, fmt) as local:
+        if _hdf5.file_kind(local) != "capture":
+            return False
+        return _hdf5.is_multi_input(local, allow_external)
+
+
+def read_multi_capture(path, *, fs=None, fs_attr=None, allow_external: bool = False, units=None,
+                       sensitivities=None, gains=None, channel_map=None):
+    """Read a capture with several force channels (HDF5 only, docs/design.md §4.1).
+
+    ``fs``, ``fs_attr``, ``allow_external``, ``units``, ``sensitivities``, ``gains`` and
+    ``channel_map`` (which lets those name a channel as mapped) as :func:`read_capture`.
+
+    Returns
+    -------
+    MultiInputCapture
+
+    Raises
+    ------
+    InputError
+        A file that is no HDF5 multi-input capture, or what :func:`read_capture` refuses.
+    """
+    fmt = detect_format(path)
+    if fmt.name != "hdf5":
+        raise InputError(f"a capture with several force channels is read from HDF5, not {fmt.name}",
+                         file=path, hint="store it as docs/design.md §4.1 describes")
+    with reading(path, "the channel units"):
+        table = ChannelUnits(units, sensitivities, gains, parse_channel_map(channel_map))
+    with reading(path, "the HDF5 capture"), _readable(path, fmt) as local:
+        cap = _hdf5.read_multi_capture(local, fs=fs, fs_attr=fs_attr,
+                                       allow_external=allow_external, unit_options=table)
+    if table.used:
+        cap.meta["units"] = table.meta(lambda k: k)
+    return cap
+
+
 def write_capture(capture: Capture, path, inputs=()) -> None:
     """Write ``capture`` in the format of the path's suffix (``.h5``/``.hdf5`` or ``.csv``).
 
@@ -260,7 +303,12 @@ def write_capture(capture: Capture, path, inputs=()) -> None:
     """
     from modaltool.atomic import atomic_output
 
+    from modaltool.model.capture import MultiInputCapture
+
     fmt = _writer_format(path, "write_capture")
+    if isinstance(capture, MultiInputCapture) and fmt.name != "hdf5":
+        raise InputError(f"a capture with several force channels is written as HDF5, not "
+                         f"{fmt.name}", file=path, hint="write it to a .h5 file")
     with atomic_output(path, inputs) as tmp:  # a failed write leaves the old file or nothing
         fmt.write_capture(capture, tmp)
 

@@ -11,6 +11,14 @@ Capture layout (what :func:`write_capture` writes and :func:`read_capture` reads
   ``point:direction``), ``unit`` (required: one string or one per channel), optional
   ``sensitivity`` (one per channel, empty for channels not in volts).
 
+Several force channels (a multi-input capture: several shakers driven at once, one continuous
+record; :class:`~modaltool.model.capture.MultiInputCapture`): ``force`` is ``(n_in, n)`` with a
+``channels`` attribute (one ``point:direction`` name per force channel), ``unit`` (one string or one
+per channel) and optional ``sensitivity``, as ``response`` has them; ``response`` is ``(n_ch, n)``.
+The ``channels`` attribute is what tells it from a segmented single-force capture (``(n_hits, n)``,
+attribute ``channel`` or none). :func:`read_multi_capture` reads it; :func:`read_capture`
+refuses it with that hint.
+
 A unit is never guessed: a dataset without a ``unit`` attribute is refused, naming the channel,
 unless ``--unit NAME=UNIT`` (or ``units:`` in the lab configuration) gives it
 (:mod:`modaltool.io.units`).
@@ -35,7 +43,7 @@ import posixpath
 
 import numpy as np
 
-from modaltool.model.capture import Capture, Channel
+from modaltool.model.capture import Capture, Channel, MultiInputCapture
 from modaltool.errors import InputError
 from modaltool.units import FRF_FORMS, QUANTITIES
 from modaltool.io.units import ChannelUnits
@@ -44,7 +52,8 @@ from modaltool.io._util import (force_option, READER_META_KEYS, agree_rate, chec
 from modaltool.urls import open_binary
 
 __all__ = ["SIGNATURE", "SUFFIXES", "sniff", "file_kind", "read_capture", "write_capture",
-           "read_frf", "write_frf", "open_read"]
+           "read_frf", "write_frf", "open_read", "is_multi_input", "read_multi_capture",
+           "multi_force_names"]
 
 SIGNATURE = b"\x89HDF\r\n\x1a\n"
 SUFFIXES = (".h5", ".hdf5", ".hdf", ".he5")
@@ -348,8 +357,27 @@ def force_si(ds, x, units=None):
         raise InputError(f"force dataset {ds.name!r}: {exc.what}", hint=exc.hint) from None
 
 
+def multi_force_names(ds):
+    """The force channels' names of a multi-input ``force`` dataset (``(n_in, n)`` with a
+    ``channels`` attribute), else None."""
+    if getattr(ds, "ndim", 0) != 2 or _attr(ds, "channels") is None:
+        return None
+    return _names(_attr(ds, "channels"), int(ds.shape[0]), "the 'channels' attribute of force")
+
+
+def _refuse_multi(ds) -> None:
+    """A multi-input force dataset where one force channel is read: refused, saying which."""
+    names = multi_force_names(ds)
+    if names is not None:
+        raise InputError(f"force dataset {ds.name!r} holds {len(names)} force channels "
+                         f"({', '.join(names)}): a multi-input capture",
+                         hint="modaltool frf reads it (H1/Hv from the inputs' cross-spectral "
+                              "matrix); this step needs one force channel (docs/measurement.md)")
+
+
 def _read_force(f, name, units=None):
     ds = _dataset(f, name, "force", "--force PATH")
+    _refuse_multi(ds)
     x = _samples(ds, "force")
     if x.ndim not in (1, 2):
         raise InputError(f"force dataset {ds.name!r} has shape {x.shape}",
@@ -553,6 +581,66 @@ def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
         return Capture(rate, fx, rx, fchan, tuple(chans), meta, segmented)
 
 
+def is_multi_input(path, allow_external: bool = False) -> bool:
+    """True when the HDF5 capture at ``path`` holds several force channels (a ``force`` dataset
+    ``(n_in, n)`` with a ``channels`` attribute)."""
+    with reading(path, "the HDF5 capture"), _open(path, allow_external) as f:
+        ds = f.get("force")
+        return ds is not None and multi_force_names(ds) is not None
+
+
+def read_multi_capture(path, *, fs=None, fs_attr=None, allow_external: bool = False,
+                       unit_options=None) -> MultiInputCapture:
+    """Read a multi-input capture (several force channels, one continuous record) from HDF5.
+
+    Layout: the module docstring (``force`` ``(n_in, n)`` with ``channels`` and ``unit``,
+    ``response`` ``(n_ch, n)``). ``fs``, ``fs_attr``, ``allow_external`` and ``unit_options`` as
+    :func:`read_capture`.
+
+    Returns
+    -------
+    MultiInputCapture
+        Forces in N, responses in SI; ``meta`` has ``source``, ``format`` and the file's root
+        attributes.
+
+    Raises
+    ------
+    InputError
+        No multi-input ``force`` dataset, a force channel not in a force unit, a response that is
+        not ``(n_ch, n)``, lengths that differ, no sample rate, and what :func:`read_capture`
+        refuses.
+    """
+    with reading(path, "the HDF5 capture"):
+        fs = check_fs_option(fs)
+        with _open(path, allow_external) as f:
+            ds_f = _dataset(f, "force", "force", "--force PATH")
+            if multi_force_names(ds_f) is None:
+                raise InputError("force dataset is not a multi-input one ((n_in, n) with a "
+                                 "'channels' attribute)",
+                                 hint="read a single-force capture with read_capture")
+            _, fx, fchans = _read_multichannel(ds_f, _samples(ds_f, "force"), 1, unit_options)
+            for c in fchans:
+                if c.quantity != "force":
+                    raise InputError(f"force channel {c.name!r} is in {c.unit!r}, not a force "
+                                     "unit", hint="store the forces in N, kN or lbf (attribute "
+                                                  "unit)")
+            ds_r = _dataset(f, "response", "response", "--response PATH")
+            xr = _samples(ds_r, "response")
+            if xr.ndim not in (1, 2):
+                raise InputError(f"response dataset has shape {xr.shape} but a multi-input "
+                                 "capture is one continuous record",
+                                 hint="store response as (n_ch, n)")
+            _, rx, chans = _read_multichannel(ds_r, xr, 1, unit_options)
+            if rx.shape[-1] != fx.shape[-1]:
+                raise InputError(f"force has {fx.shape[-1]} samples but response has "
+                                 f"{rx.shape[-1]}", hint="every channel must have the same "
+                                                         "length; export the record again")
+            rate = _sample_rate(f, [ds_f, ds_r], fs, fs_attr)
+            meta = _capture_meta(f)
+        meta.update(source=str(path), format="hdf5")
+        return MultiInputCapture(rate, fx, rx, tuple(fchans), tuple(chans), meta)
+
+
 def _capture_meta(f) -> dict:
     meta = {}
     if "meta_json" in f.attrs:
@@ -637,6 +725,9 @@ def write_capture(capture: Capture, path) -> None:
     """
     from modaltool.io.stream import SegmentedStream, StreamCapture
 
+    if isinstance(capture, MultiInputCapture):
+        _write_multi(capture, path)
+        return
     streamed = isinstance(capture, (StreamCapture, SegmentedStream))
     if not (isinstance(capture, Capture) or streamed):
         raise InputError(f"write_capture needs a Capture, got {type(capture).__name__}")
@@ -675,6 +766,30 @@ def write_capture(capture: Capture, path) -> None:
         f.attrs["meta_json"] = dumps(meta)
 
 
+def _channels_attrs(d, chans) -> None:
+    """The channel attributes of a multi-channel dataset (names, SI units, recorded units,
+    points, exact directions, sensitivities)."""
+    _string_attr(d, "channels", [c.name for c in chans])
+    _string_attr(d, "unit", [QUANTITIES[c.quantity] for c in chans])
+    _string_attr(d, "recorded_unit", [c.unit for c in chans])
+    _string_attr(d, "points", [c.point for c in chans])
+    d.attrs["directions"] = np.array([c.direction for c in chans], dtype=float)
+    if any(c.sensitivity for c in chans):
+        _string_attr(d, "sensitivity", [c.sensitivity or "" for c in chans])
+
+
+def _write_multi(capture: MultiInputCapture, path) -> None:
+    """A multi-input capture: ``force`` ``(n_in, n)`` and ``response`` ``(n_ch, n)``, each with its
+    channels' attributes (module docstring)."""
+    meta = {k: v for k, v in capture.meta.items() if k not in READER_META_KEYS}
+    with _create(path) as f:
+        f.attrs["sample_rate"] = float(capture.fs)
+        _channels_attrs(f.create_dataset("force", data=capture.force), capture.force_channels)
+        _channels_attrs(f.create_dataset("response", data=capture.response),
+                        capture.response_channels)
+        f.attrs["meta_json"] = dumps(meta)
+
+
 def _write_streamed(f, capture, n_ch):
     """Datasets ``force`` and ``response`` of a streamed capture, written piece by piece."""
     from modaltool.io.stream import StreamCapture
@@ -708,11 +823,13 @@ def _channel_attrs(H_ds, role: str, chans) -> None:
 def write_frf(frfset, path) -> None:
     """Write an FRF set in the layout of docs/design.md §4.3.
 
-    Datasets ``frequency`` (Hz), ``H`` (complex128, ``(n_out, n_in, n_f)``), ``coherence``;
-    root attributes ``estimator``, ``quantity``, ``n_averages``, ``sample_rate`` (when known),
-    ``processing_json`` and ``meta_json``; ``H`` attributes ``outputs``, ``inputs``, ``unit``
-    and, per channel, points, directions, quantities, units and sensitivities, so that
-    :func:`read_frf` gives back an equal FRF set (processing and meta through JSON).
+    Datasets ``frequency`` (Hz), ``H`` (complex128, ``(n_out, n_in, n_f)``), ``coherence``, and
+    when the set has them ``multiple_coherence`` ``(n_out, n_f)`` and ``partial_coherence``
+    ``(n_out, n_in, n_f)`` (several simultaneous inputs); root attributes ``estimator``,
+    ``quantity``, ``n_averages``, ``sample_rate`` (when known), ``processing_json`` and
+    ``meta_json``; ``H`` attributes ``outputs``, ``inputs``, ``unit`` and, per channel, points,
+    directions, quantities, units and sensitivities, so that :func:`read_frf` gives back an
+    equal FRF set (processing and meta through JSON).
     """
     from modaltool.model.frfset import FRFSet
 
@@ -733,6 +850,10 @@ def write_frf(frfset, path) -> None:
         _channel_attrs(H, "output", frfset.outputs)
         _channel_attrs(H, "input", frfset.inputs)
         f.create_dataset("coherence", data=np.asarray(frfset.coherence, dtype=np.float64))
+        for name in ("multiple_coherence", "partial_coherence"):
+            value = getattr(frfset, name)
+            if value is not None:  # only a set of several simultaneous inputs has them
+                f.create_dataset(name, data=np.asarray(value, dtype=np.float64))
 
 
 def _frf_channels(H_ds, role: str, n: int, quantity: str):
@@ -826,13 +947,15 @@ def read_frf(path, allow_external: bool = False):
         if H_ds.dtype.kind not in "cfiu" or len(H_ds.shape) != 3:
             raise InputError(f"dataset H must be complex (n_out, n_in, n_f), got {H_ds.dtype} "
                              f"{H_ds.shape}", hint="store H as complex128 H[out, in, f]")
-        for name in ("H", "frequency", "coherence"):
+        for name in ("H", "frequency", "coherence", "multiple_coherence", "partial_coherence"):
             if name in f:
                 check_declared(f[name], name)
         check_memory(int(H_ds.size) * 16, "dataset H")
         H = np.asarray(H_ds[()], dtype=np.complex128)
         freq = np.asarray(f["frequency"][()], dtype=np.float64).reshape(-1)
         coh = (np.asarray(f["coherence"][()], dtype=np.float64) if "coherence" in f else None)
+        mcoh, pcoh = (np.asarray(f[name][()], dtype=np.float64) if name in f else None
+                      for name in ("multiple_coherence", "partial_coherence"))
         quantity, factor = _frf_quantity(f, H_ds)
         if factor != 1.0:
             H = H * factor
@@ -849,4 +972,5 @@ def read_frf(path, allow_external: bool = False):
                              hint="repair or delete the attributes")
         return FRFSet(freq, H, coh, outputs, inputs, quantity=quantity,
                       estimator=_opt_text(f, "estimator") or "unknown", n_averages=n_avg,
-                      processing=tuple(processing), sample_rate=fs, meta=meta)
+                      processing=tuple(processing), sample_rate=fs, meta=meta,
+                      multiple_coherence=mcoh, partial_coherence=pcoh)

@@ -9,7 +9,8 @@ import numpy as np
 from modaltool.errors import InputError
 from modaltool.io._util import check_fs_option, reading
 from modaltool.io.hdf5 import (_capture_meta, _dataset, _open, _open_file, _read_multichannel,
-                               _read_response_paths, _sample_rate, check_declared, force_si)
+                               _read_response_paths, _sample_rate, check_declared, force_si,
+                               multi_force_names)
 
 __all__ = ["open_stream"]
 
@@ -35,8 +36,8 @@ def open_stream(path, *, force=None, response=None, fs=None, fs_attr=None, force
                 return None
             ds_f = _dataset(f, force or "force", "force", "--force PATH")
             nd = ds_f.ndim
-            if nd not in (1, 2):
-                return None
+            if nd not in (1, 2) or multi_force_names(ds_f) is not None:
+                return None  # read_capture reads it whole (or refuses a multi-input capture)
             n = int(ds_f.shape[-1])
             lead = tuple(ds_f.shape[:-1])  # () continuous, (n_hits,) segmented
             planned = _response_plan(f, response, nd)
