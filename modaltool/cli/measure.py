@@ -75,6 +75,14 @@ def info(files, scheduler, as_json, **opts):
                        f"(df {d['df_hz']:.4g} Hz); min coherence {d['min_coherence']:.3f}")
             click.echo(f"  outputs: {', '.join(d['outputs'])}; inputs: {', '.join(d['inputs'])}")
             continue
+        if d["kind"] == "multi_input_capture":  # several force channels, one record
+            click.echo(f"{d['file']}: capture with {len(d['forces'])} force channels, "
+                       f"{d['sample_rate_hz']:g} Hz, {d['duration_s']:.6g} s ({d['n_samples']} "
+                       "samples, one continuous record)")
+            click.echo("  forces   " + ", ".join(f"{c['name']} [{c['unit']}, RMS {c['rms_n']:.4g} N]"
+                                                for c in d["forces"]))
+            click.echo("  response " + ", ".join(f"{c['name']} [{c['unit']}]" for c in d["channels"]))
+            continue
         f = d["force"]
         click.echo(f"{d['file']}: capture, {d['sample_rate_hz']:g} Hz, {d['duration_s']:.6g} s "
                    f"({d['n_samples']} samples)")
@@ -98,9 +106,16 @@ def info(files, scheduler, as_json, **opts):
 def _frf_status(d) -> str:
     lines = [f"{d['file']}: wrote {d['output']}: {len(d['outputs'])} outputs x {len(d['inputs'])} "
              f"input, {d['n_lines']} lines {d['band_hz'][0]:.4g}-{d['band_hz'][1]:.4g} Hz, "
-             f"{d['estimator']} {d['quantity']} over {d['n_averages']} hits"]
+             f"{d['estimator']} {d['quantity']} over {d['n_averages']} "
+             f"{d.get('averaged_over', 'hits')}"]
     band = d.get("excited_band_hz")
-    if band:
+    if band and "min_multiple_coherence_in_band" in d:  # several simultaneous inputs
+        cond = d.get("input_condition") or {}
+        lines.append(f"  excited band {band[0]:.4g}-{band[1]:.4g} Hz, min multiple coherence "
+                     f"there {d['min_multiple_coherence_in_band']:.3f}; condition number of Gff "
+                     f"median {cond.get('median', float('nan')):.3g}, max "
+                     f"{cond.get('max', float('nan')):.3g}")
+    elif band:
         lines.append(f"  excited band {band[0]:.4g}-{band[1]:.4g} Hz, min coherence there "
                      f"{d['min_coherence_in_band']:.3f}")
     if d.get("exponential_tau_s"):
@@ -202,17 +217,47 @@ def frf(files, out, out_dir, form, merge, estimator, exp_window, force_window, k
 @click.option("--rest", "rest_s", type=float, metavar="S",
               help="--ringdown: time between moves, s (default: long enough to decay).")
 @click.option("--no-command", is_flag=True, help="--ringdown: record no command channel.")
+@click.option("--shakers", metavar="CH,CH",
+              help="Instead: a random-excitation test with a shaker at each of these output "
+                   "channels (comma-separated, e.g. tcp:+X,tcp:+Y), all driven at once.")
+@click.option("--duration", "duration_s", type=float, default=300.0, show_default=True,
+              metavar="S", help="--shakers: record length, s.")
+@click.option("--drive-rms", type=float, default=10.0, show_default=True, metavar="N",
+              help="--shakers: RMS force of each shaker, N.")
+@click.option("--drive-coherence", type=float, default=0.36, show_default=True,
+              help="--shakers: coherence between the first drive and each other one, 0 to <1.")
 @json_option
 @handle_errors
 def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force, noise_response,
              double_hit, overload, seed, ringdown, profile, n_moves, distance_m, move_s,
-             payload_kg, rest_s, no_command, as_json):
+             payload_kg, rest_s, no_command, shakers, duration_s, drive_rms, drive_coherence,
+             as_json):
     """A synthetic bump test of the modal model in MODEL (a modal report), written to OUT.
 
     `simulate` and `fit` are inverses: `modaltool fit OUT` recovers MODEL; with --ringdown,
-    `modaltool fit --ringdown OUT` (or --command) does.
+    `modaltool fit --ringdown OUT` (or --command) does. With --shakers, a test of several
+    shakers at once (`modaltool frf OUT` gives the multi-input FRFs).
     """
     from modaltool.jobs.measure import simulate_file
+
+    if shakers is not None:
+        from modaltool.jobs.measure import simulate_shakers_file
+
+        names = [s.strip() for s in shakers.split(",") if s.strip()]
+        cap = simulate_shakers_file(model, out, shakers=names, fs=fs, duration_s=duration_s,
+                                    drive_rms=drive_rms, drive_coherence=drive_coherence,
+                                    noise_force=noise_force, noise_response=noise_response,
+                                    seed=seed)
+        summary = {"model": str(model), "output": str(out), "sample_rate_hz": cap.fs,
+                   "duration_s": cap.duration, "shakers": list(cap.input_names),
+                   "channels": [c.name for c in cap.response_channels]}
+        if as_json:
+            echo_json(summary)
+        else:
+            click.echo(f"wrote {out}: {cap.duration:.6g} s at {cap.fs:g} Hz, shakers "
+                       f"{', '.join(summary['shakers'])} (drive coherence {drive_coherence:g}), "
+                       f"response {', '.join(summary['channels'])}")
+        return
 
     if ringdown:
         from modaltool.jobs.ringdown import simulate_ringdown_file

@@ -213,7 +213,9 @@ def trigger_options(func):
         click.option("--pretrigger", "pretrigger_s", type=float, metavar="S",
                      help="Time kept before each trigger, s (default 2 % of the frame, ≤ 0.05 s)."),
         click.option("--frame", "frame_s", type=float, metavar="S",
-                     help="Frame length per hit, s (default: the time between hits)."),
+                     help="Frame length per hit, s (default: the time between hits); for a "
+                          "capture with several force channels the Welch frame (default: 32 "
+                          "or more frames)."),
         click.option("--holdoff", "holdoff_s", type=float, default=0.5, show_default=True,
                      metavar="S", help="Trigger re-arm time, s."),
     ]

@@ -13,6 +13,7 @@ from modaltool.errors import InputError, ModaltoolError
 from modaltool.kwargs import READ_OPTIONS, TRIGGER_OPTIONS, read_options, refuse_unknown, trigger_options
 
 __all__ = ["describe", "frf_from_file", "save_frf", "save_capture", "simulate_file", "simulated_file",
+           "simulate_shakers_file",
            "file_sha256", "frf_job", "merged_frf_job", "output_for", "READ_OPTIONS"]
 
 def file_sha256(path) -> str:
@@ -56,7 +57,7 @@ def describe(path, **opts) -> dict:
         lines, band and channels.
     """
     from modaltool.measure.hits import prepare_hits
-    from modaltool.io import file_kind, read_capture, read_frf
+    from modaltool.io import file_kind, is_multi_input, read_capture, read_frf
 
     refuse_unknown("describe", opts, READ_OPTIONS + TRIGGER_OPTIONS)
     from modaltool.io import detect_format
@@ -76,6 +77,8 @@ def describe(path, **opts) -> dict:
                                          units=opts.get("units"),
                                          channel_map=opts.get("channel_map"))))
         return out
+    if is_multi_input(path, bool(opts.get("allow_external"))):
+        return _describe_multi(path, opts)
     cap = read_capture(path, **read_options(opts))
     trig = trigger_options(opts)
     try:
@@ -110,6 +113,25 @@ def describe(path, **opts) -> dict:
     }
 
 
+def _describe_multi(path, opts) -> dict:
+    """:func:`describe` of a capture with several force channels: rate, length, channels, and the
+    RMS of each force (no hits: it is one continuous record)."""
+    import numpy as np
+
+    from modaltool.io import read_multi_capture
+
+    cap = read_multi_capture(path, **{k: v for k, v in read_options(opts).items()
+                                      if k in _MIMO_READ_OPTIONS})
+    rms = np.sqrt(np.mean(np.square(cap.force), axis=1))
+    return {"file": str(path), "kind": "multi_input_capture", "sample_rate_hz": cap.fs,
+            "duration_s": cap.duration, "n_samples": cap.n_samples,
+            "forces": [{"name": c.name, "point": c.point, "direction": list(c.direction),
+                        "unit": c.unit, "rms_n": float(f"{r:.6g}")}
+                       for c, r in zip(cap.force_channels, rms, strict=True)],
+            "channels": [{"name": c.name, "quantity": c.quantity, "unit": c.unit}
+                         for c in cap.response_channels]}
+
+
 def _plausible_hammer(qa) -> None:
     """Warn when every usable hit peaks under 1 N (:func:`~modaltool.measure.plausible.hammer_note`)."""
     import warnings
@@ -138,7 +160,7 @@ def frf_from_file(path, *, estimator: str = "H1", force_window: bool = True, exp
     from dataclasses import replace
 
     from modaltool.measure.frf import estimate_frf
-    from modaltool.io import file_kind, read_capture, read_frf
+    from modaltool.io import file_kind, is_multi_input, read_capture, read_frf
     from modaltool.urls import as_path
 
     refuse_unknown("frf_from_file", read_opts, READ_OPTIONS)
@@ -149,6 +171,10 @@ def frf_from_file(path, *, estimator: str = "H1", force_window: bool = True, exp
                        channel_map=read_opts.get("channel_map"))
         if form != frf.quantity:
             frf = frf.to(form)
+    elif is_multi_input(path, bool(read_opts.get("allow_external"))):
+        hit_opts = {"exp_window": exp_window not in ("auto", "off"), "keep_all": keep_all,
+                    "threshold": threshold is not None, "pretrigger_s": pretrigger_s is not None}
+        frf = _mimo_frf_of(path, estimator, frame_s, form, hit_opts, read_opts)
     else:
         cap = read_capture(path, **read_options(read_opts))
         try:
@@ -162,6 +188,33 @@ def frf_from_file(path, *, estimator: str = "H1", force_window: bool = True, exp
     meta = dict(frf.meta)
     meta["source"] = source
     return replace(frf, meta=meta)
+
+
+#: read options a multi-input capture takes (the rest name a single force channel's layout)
+_MIMO_READ_OPTIONS = ("fs", "fs_attr", "allow_external", "units", "sensitivities", "gains",
+                      "channel_map")
+
+
+def _mimo_frf_of(path, estimator, frame_s, form, hit_opts, read_opts):
+    """The FRF set of a multi-input capture file (:func:`modaltool.measure.mimo.estimate_mimo_frf`,
+    ``frame_s`` the Welch frame); options of the hammer path are refused, naming them."""
+    from modaltool.io import read_multi_capture
+    from modaltool.measure.mimo import estimate_mimo_frf
+
+    given = [k for k, v in hit_opts.items() if v]
+    given += [k for k, v in read_options(read_opts).items() if k not in _MIMO_READ_OPTIONS]
+    if given:
+        flag = given[0].replace("_s", "").replace("_", "-")
+        raise InputError(f"--{flag} is an option of impact tests; this capture has several force "
+                         "channels (one continuous record, averaged over Welch frames)", file=path,
+                         hint="leave it out; --frame S sets the Welch frame")
+    cap = read_multi_capture(path, **{k: v for k, v in read_options(read_opts).items()
+                                      if k in _MIMO_READ_OPTIONS})
+    try:
+        return estimate_mimo_frf(cap, estimator=estimator, frame_s=frame_s, form=form)
+    except ModaltoolError as exc:
+        exc.with_file(path)
+        raise
 
 
 def save_frf(frf, out, inputs=()) -> Path:
@@ -199,6 +252,20 @@ def simulate_file(model_path, out, **opts):
     from modaltool.measure.synth import simulate
 
     return simulated_file("simulate_file", simulate, save_capture, model_path, out, opts)
+
+
+def simulate_shakers_file(model_path, out, **opts):
+    """``modaltool simulate --shakers``: read a modal model, simulate several shakers driving it
+    at once (:func:`modaltool.measure.synth_mimo.simulate_shakers`), write the capture (HDF5).
+
+    Returns
+    -------
+    MultiInputCapture
+    """
+    from modaltool.measure.synth_mimo import simulate_shakers
+
+    return simulated_file("simulate_shakers_file", simulate_shakers, save_capture, model_path,
+                          out, opts)
 
 
 def simulated_file(name: str, simulate, write, model_path, out, opts: dict):
@@ -270,6 +337,11 @@ def frf_job(path, *, out=None, out_dir=None, inputs=(), **opts) -> dict:
     if band:
         sel = (res.frequency >= band[0]) & (res.frequency <= band[1])
         summary["min_coherence_in_band"] = float(res.coherence[..., sel].min())
+        if res.multiple_coherence is not None:
+            summary["min_multiple_coherence_in_band"] = float(res.multiple_coherence[..., sel].min())
+    if res.multiple_coherence is not None:  # several simultaneous inputs: frames, not hits
+        summary["averaged_over"] = "frames"
+        summary["input_condition"] = res.meta.get("input_condition")
     return summary
 
 

@@ -371,8 +371,9 @@ def _refuse_multi(ds) -> None:
     if names is not None:
         raise InputError(f"force dataset {ds.name!r} holds {len(names)} force channels "
                          f"({', '.join(names)}): a multi-input capture",
-                         hint="modaltool frf reads it (H1/Hv from the inputs' cross-spectral "
-                              "matrix); this step needs one force channel (docs/measurement.md)")
+                         hint="make its FRFs with modaltool frf, from the inputs' "
+                              "cross-spectral matrix, and give this step the FRF file; "
+                              "docs/measurement.md")
 
 
 def _read_force(f, name, units=None):
