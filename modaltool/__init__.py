@@ -46,6 +46,9 @@ _LAZY = {
     "simulate_ringdown": "measure.synth_ringdown", "fit_ringdown": "fitting.ringdown",
     "fit_command": "fitting.ringdown", "fit_decays": "fitting.decay",
     "ringdown_file": "jobs.ringdown",
+    "MultiInputCapture": "model.capture", "read_multi_capture": "io", "is_multi_input": "io",
+    "estimate_mimo_frf": "measure.mimo", "simulate_shakers": "measure.synth_mimo",
+    "simulate_shakers_file": "jobs.measure",
 }
 
 

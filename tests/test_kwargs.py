@@ -37,6 +37,8 @@ MISSPELT = {
     .measure.merged_frf_job([BUMP], out="unused.frf.h5", estimatr="H1"),
     "modaltool.jobs.measure.simulate_file": lambda: modaltool.simulate_file(
         DATA / "nonexistent-model.yaml", "unused.h5", n_hit=3),
+    "modaltool.jobs.measure.simulate_shakers_file": lambda: modaltool.simulate_shakers_file(
+        DATA / "nonexistent-model.yaml", "unused.h5", duration=3),
     "modaltool.jobs.plot.hits_figure": lambda: __import__("modaltool.jobs.plot").jobs.plot
     .hits_figure(BUMP, pretriger_s=0.01),
     "modaltool.jobs.convert.convert": lambda: __import__("modaltool.jobs.convert").jobs.convert
@@ -100,7 +102,8 @@ def test_every_kwargs_function_is_listed():
 def test_a_misspelt_option_is_refused(qual, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     misspelt = {"describe": "treshold", "frf_from_file": "forse", "frf_job": "estimatr",
-                "merged_frf_job": "estimatr", "simulate_file": "n_hit", "hits_figure": "pretriger_s",
+                "merged_frf_job": "estimatr", "simulate_file": "n_hit",
+                "simulate_shakers_file": "duration", "hits_figure": "pretriger_s",
                 "simulate_ringdown_file": "n_move", "convert_job": "forse",
                 "convert": "binray", "write_record": "shaperz", "fit_capture": "max_ordr",
                 "design_shapers": "vtoll", "design_axis_shapers": "vtoll",
