@@ -23,6 +23,7 @@ from modaltool.cli import main
 from modaltool.errors import DataQualityWarning, InputError, LowCoherenceWarning
 from modaltool.io import (is_multi_input, read_capture, read_frf, read_multi_capture, write_capture,
                           write_frf)
+from modaltool.measure import mimo
 from modaltool.measure.mimo import (check_input_correlation, estimate_mimo_frf, input_condition,
                                     mimo_h1, mimo_hv, multiple_coherence, ordinary_coherence,
                                     partial_coherence, welch_spectra)
@@ -468,3 +469,60 @@ def test_cli_simulate_shakers_frf_info(tmp_path):
     r = CliRunner().invoke(main, ["fit", str(cap), "-o", str(tmp_path / "r.yaml")])
     assert r.exit_code == 2 and "a multi-input capture" in r.output
 
+
+
+def test_more_record_errors():
+    f = np.zeros((2, 64))
+    with pytest.raises(InputError, match="2 response channels but 1 names"):
+        MultiInputCapture(64.0, f, f, _forces(), _outs(1))
+    with pytest.raises(InputError, match="too few samples"):
+        MultiInputCapture(64.0, f[:, :8], f[:, :8], _forces(), _outs(2))
+    with pytest.raises(InputError, match="needs a force and a response channel"):
+        MultiInputCapture(64.0, f, np.zeros((0, 64)), _forces(), ())
+    with pytest.raises(InputError, match="Hv needs the response autospectra"):
+        mimo.mimo_frf(np.eye(2)[None], np.ones((1, 1, 2)), None, "Hv")
+
+
+@pytest.mark.parametrize("kw, what", [({"fs": -1.0}, "`fs` must be a positive"),
+                                      ({"duration_s": 0.0}, "`duration_s` must be a positive"),
+                                      ({"duration_s": 0.05}, "too short"),
+                                      ({"drive_rms": float("nan")}, "`drive_rms`")])
+def test_simulate_shakers_refuses_bad_numbers(kw, what):
+    with pytest.raises(InputError, match=what):
+        simulate_shakers(_model(), **kw)
+
+
+def _h5(p, force, response, fchans=("a:+X", "b:+X")):
+    with h5py.File(p, "w") as h:
+        h.attrs["sample_rate"] = 64.0
+        d = h.create_dataset("force", data=force)
+        d.attrs["channels"] = list(fchans)
+        d.attrs["unit"] = "N"
+        r = h.create_dataset("response", data=response)
+        r.attrs["channels"] = ["a:+X"]
+        r.attrs["unit"] = "m/s^2"
+    return p
+
+
+def test_multi_capture_file_errors(tmp_path):
+    f = np.zeros((2, 128))
+    with pytest.raises(InputError, match=r"one continuous record \(store response as \(n_ch, n\)\)"):
+        read_multi_capture(_h5(tmp_path / "a.h5", f, np.zeros((3, 1, 128))))
+    with pytest.raises(InputError, match="force has 128 samples but response has 100"):
+        read_multi_capture(_h5(tmp_path / "b.h5", f, np.zeros((1, 100))))
+    csv = tmp_path / "c.csv"
+    csv.write_text("time [s],force [N],tcp:+X [m/s^2]\n0,0,0\n0.1,0,0\n")
+    assert not is_multi_input(csv)
+    with pytest.raises(InputError, match="is read from HDF5, not csv"):
+        read_multi_capture(csv)
+
+
+def test_frf_from_file_refuses_single_force_layout_options(tmp_path):
+    from modaltool.jobs.measure import frf_from_file
+
+    f, _ = _white(2, 4096, 0.0, 1.0)
+    p = _h5(tmp_path / "m.h5", f, f[:1])
+    with pytest.raises(InputError, match="--force is an option of impact tests"):
+        frf_from_file(p, force="force")
+    frf = frf_from_file(p, frame_s=4.0)
+    assert frf.n_in == 2 and frf.meta["source"]["path"] == str(p)
