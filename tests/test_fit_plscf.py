@@ -311,3 +311,23 @@ class TestCommandLine:
         assert res.exit_code == 2
         assert "no channel named 'tcp:+Q'" in res.output and "Traceback" not in res.output
         assert "pair.frf.h5" in res.output
+
+
+def test_fit_judges_noise_by_the_multiple_coherence():
+    """Two simultaneous inputs: each pair's ordinary coherence is low wherever the other input
+    drives the output too, with no noise at all; the fit must judge by the multiple coherence."""
+    from dataclasses import replace
+
+    f = np.arange(0.25, 80.0, 0.05)
+    fn, z = [12.0, 20.0, 20.1, 47.0], [0.015] * 4
+    Phi = 0.5 * np.array([[0.3, 0.2, 1.0], [1.0, 0.05, 0.1], [0.05, 1.0, -0.1],
+                          [0.5, -0.6, 0.4]])
+    base = frf_set(f, modal_frfs(f, fn, z, Phi, [0, 1]), TCP, TCP[:2], 1e-3)
+    low = np.full(base.H.shape, 0.05)
+    only_ordinary = replace(base, coherence=low, n_averages=36)
+    with pytest.raises(FitError, match="coherence is below"):  # judged as noise
+        fit_modes(only_ordinary)
+    both = replace(only_ordinary, multiple_coherence=np.full((3, f.size), 0.99))
+    m = fit_modes(both)
+    assert len(m.modes) == 4 and not m.meta.get("candidates")
+    assert m.meta["fit"]["coherence_in_band"]["worst_median"] == pytest.approx(0.99)

@@ -106,7 +106,7 @@ def _running(x, n, how):
 def _live_coherence(frf, sel) -> np.ndarray:
     """Median coherence over the live channels (median ≥ LIVE_COHERENCE on ``sel``) at each
     line of ``sel``: a silent or dead channel must not veto the band of the others."""
-    per = frf.coherence.reshape(-1, frf.frequency.size)[:, sel]
+    per = frf.fit_coherence.reshape(-1, frf.frequency.size)[:, sel]
     live = np.median(per, axis=1) >= LIVE_COHERENCE
     return np.median(per[live] if live.any() else per, axis=0)
 
@@ -150,7 +150,7 @@ def alias_trouble(frf, hi=None) -> str | None:
 def has_coherence(frf) -> bool:
     """Whether the set carries a measured coherence: more than one average, or (an FRF file
     whose average count was not written) a coherence that is not 1 everywhere."""
-    return frf.n_averages > 1 or bool(np.any(frf.coherence < 1 - 1e-9))
+    return frf.n_averages > 1 or bool(np.any(frf.fit_coherence < 1 - 1e-9))
 
 
 def _given_band(fpos, band) -> tuple:
@@ -282,7 +282,7 @@ def _keep_strong_peaks(frf, sel, lo_c, hi_c, excited) -> tuple:
     margin = np.maximum(0.05 * out, 20 * (f[1] - f[0]))
     lo = max(excited[0], min(lo_c, float(np.min(out - margin))))
     hi = min(excited[1], max(hi_c, float(np.max(out + margin))))
-    coh = np.median(frf.coherence.reshape(-1, frf.frequency.size)[:, sel], axis=0)[idx]
+    coh = np.median(frf.fit_coherence.reshape(-1, frf.frequency.size)[:, sel], axis=0)[idx]
     warnings.warn(DataQualityWarning(
         f"coherence is below {MIN_COHERENCE} at the strongest resonance(s) "
         f"({', '.join(f'{x:.4g}' for x in out)} Hz; coherence {', '.join(f'{c:.2f}' for c in coh)}):"

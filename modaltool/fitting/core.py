@@ -755,7 +755,7 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
         said.append(text)
         warnings.warn(text, DataQualityWarning, stacklevel=3)
 
-    lam, report, noise_hz, text = _drop_noise_poles(f, acc.coherence, sel, lam, report, near)
+    lam, report, noise_hz, text = _drop_noise_poles(f, acc.fit_coherence, sel, lam, report, near)
     notes["noise_poles_hz"] = noise_hz
     if text:
         say(text)
@@ -820,7 +820,7 @@ def _judge(frf, acc, f, Y, sel, spec, lam, report, res, modes, shape_idx, *, ask
     if not modes:
         return modes, [], ""
     idx = np.flatnonzero(report)
-    C = None if acc.coherence is None else acc.coherence[..., sel].reshape(-1, f.size)
+    C = acc.fit_coherence[..., sel].reshape(-1, f.size)
     n_avg = frf.n_averages if has_coherence(frf) else None
     damping = [None] * lam.size
     masses = [None] * lam.size
@@ -1110,7 +1110,7 @@ def _fit_meta(frf, method, b, choice, orders, max_order, n_modes, near, diagram,
 def _band_coherence(frf, band) -> dict:
     """Median coherence over the fitted band of each channel, and the worst of them."""
     sel = (frf.frequency >= band[0]) & (frf.frequency <= band[1])
-    med = np.median(frf.coherence[..., sel], axis=-1)  # (n_out, n_in)
+    med = np.median(frf.fit_coherence[..., sel], axis=-1)  # (n_out, n_in)
     names = [f"{o.name}/{i.name}" if frf.n_in > 1 else o.name
              for o in frf.outputs for i in frf.inputs]
     per = {n: float(f"{v:.4g}") for n, v in zip(names, med.ravel(), strict=True)}

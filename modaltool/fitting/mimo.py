@@ -44,7 +44,9 @@ def reference_figures(pole: complex, residues: np.ndarray, outputs, inputs, refs
         largest removed), ``reference_mac`` (the lowest MAC between the shapes seen from the
         references that participate at least :data:`MIN_PARTICIPATION`; absent with fewer
         than two of them) and ``modal_mass_per_reference_kg`` (name → kg at that reference's
-        driving point, None where it has none or its residue has the wrong sign).
+        driving point, None where it has none or its residue has the wrong sign), and
+        ``modal_mass_at``: the reference with the smallest of them, where the mode moves most
+        and its shape is scaled (the mode's ``modal_mass_kg``).
 
     Examples
     --------
@@ -90,4 +92,7 @@ def reference_figures(pole: complex, residues: np.ndarray, outputs, inputs, refs
                 m = float(f"{1.0 / phi2.real:.5g}")
         masses[ch.name] = m
     out["modal_mass_per_reference_kg"] = masses
+    known = {n: m for n, m in masses.items() if m is not None}
+    if known:  # the reference the mode's shape is scaled at (model.modal.scale_mode)
+        out["modal_mass_at"] = min(known, key=known.get)
     return out
