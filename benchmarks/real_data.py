@@ -43,7 +43,10 @@ SETS = {
         "ref_hz": [18.843, 40.122, 87.852, 89.652, 97.071, 105.200, 118.013, 125.214, 125.584,
                    129.952, 135.276, 143.372, 166.266],
         "ref_from": "the author's PolyMAX poles (src/main.py)", "scale": G,
-        "bar_found": 11, "match": 0.005},
+        "also_hz": [39.7],
+        "also_from": "a peak the author's list lacks: in every channel of hammer point 1's file "
+                     "and in the sum of all 222 FRFs (docs/fitting.md)",
+        "bar_found": 13, "match": 0.005},
     "beam_pyuff": {
         "what": "free beam, 1 accelerometer, hammer at 3 points (pyuff example data)",
         "ref_hz": [51.5, 142.2, 278.7, 460.4, 687.2, 958.5],
@@ -244,11 +247,14 @@ def score(model, spec) -> dict:
             used.add(min(c)[1])
             pairs[r] = min(c)[1]
     inside = [i for i, g in enumerate(got) if lo[0] <= g <= lo[1]]
-    extra = [i for i in inside if i not in used]
+    # a mode the reference list lacks, with the evidence in the set's "also_from"
+    also = [i for i in inside if i not in used
+            and any(abs(got[i] - a) <= 0.01 * a for a in spec.get("also_hz", ()))]
+    extra = [i for i in inside if i not in used and i not in also]
     tol = spec.get("split_tol", spec["match"])
     split = sum(1 for i in extra if any(abs(got[i] - got[j]) / got[j] < tol for j in used))
     return {"found": len(pairs), "of": len(ref), "pairs": pairs, "split": split,
-            "invented": len(extra) - split, "got": got,
+            "invented": len(extra) - split, "got": got, "also": [got[i] for i in also],
             "outside": [g for g in got if not lo[0] <= g <= lo[1]]}
 
 
@@ -353,6 +359,17 @@ def main(argv=None):
               f"{s['invented']} others, {s['split']} split, {len(s['outside'])} outside the "
               f"reference range ({', '.join(f'{g:.4g}' for g in s['outside']) or '-'} Hz); fit error "
               f"{model.meta['fit']['fit_error']}; {len(said)} warning(s)")
+        single = None
+        if (model.meta or {}).get("fit", {}).get("references", {}).get("side", "none") != "none":
+            t1 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DataQualityWarning)
+                single = fit_modes(frf, references="none")
+            s1 = score(single, spec)
+            print(f"modaltool with one common denominator (--references none): "
+                  f"{time.perf_counter() - t1:.1f} s, {s1['found']} of {s1['of']} found, "
+                  f"{s1['invented']} others, {s1['split']} split; fit error "
+                  f"{single.meta['fit']['fit_error']}")
         picks = {}
         if a.peer:
             picks, pt = peer(frf, spec)
@@ -365,7 +382,8 @@ def main(argv=None):
                   f"{frf.frequency[-1]:.4g} Hz, select_closest_poles at the reference): "
                   f"{pt:.1f} s, {len(default)} of {len(spec['ref_hz'])} within "
                   f"{100 * spec['match']:.2g} %")
-        cols = [c for c, on in (("sdypy-EMA best Hz | ζ % |", a.peer),
+        cols = [c for c, on in (("one denominator Hz | ζ % |", single is not None),
+                                ("sdypy-EMA best Hz | ζ % |", a.peer),
                                 ("sdypy-EMA default Hz | ζ % |", a.peer_default)) if on]
         print("| reference Hz | modaltool Hz | ζ % | MPC |" + "".join(" " + c for c in cols))
         print("|---:|---:|---:|---:|" + "---:|---:|" * len(cols))
@@ -374,7 +392,12 @@ def main(argv=None):
             row = f"| {r:.3f} | " + (f"{model.modes[i].frequency_hz:.3f} | "
                                      f"{100 * model.modes[i].damping_ratio:.3f} | "
                                      f"{model.modes[i].mpc:.3f} |" if i is not None else "- | - | - |")
-            for on, got in ((a.peer, picks), (a.peer_default, default)):
+            one = {}
+            if single is not None:
+                j = s1["pairs"].get(r)
+                if j is not None:
+                    one[r] = (single.modes[j].frequency_hz, single.modes[j].damping_ratio)
+            for on, got in ((single is not None, one), (a.peer, picks), (a.peer_default, default)):
                 if on:
                     p = got.get(r)
                     row += f" {p[0]:.3f} | {100 * p[1]:.3f} |" if p else " - | - |"
@@ -382,7 +405,9 @@ def main(argv=None):
         paired = set(s["pairs"].values())
         others = [m.frequency_hz for i, m in enumerate(model.modes) if i not in paired]
         if others:
-            print("- modes beside the reference: " + ", ".join(f"{x:.2f}" for x in others) + " Hz")
+            print("- modes beside the reference: " + ", ".join(f"{x:.2f}" for x in others) + " Hz"
+                  + (f" ({', '.join(f'{x:.2f}' for x in s['also'])} Hz: {spec['also_from']})"
+                     if s["also"] else ""))
         for c in (model.meta or {}).get("candidates") or []:
             ref = any(abs(c["frequency_hz"] - r) <= spec["match"] * r for r in spec["ref_hz"])
             print(f"- candidate, not a mode: {c['frequency_hz']:.3f} Hz, ζ "

@@ -21,7 +21,7 @@ __all__ = ["reference_figures", "MIN_PARTICIPATION"]
 
 #: a reference whose participation is below this fraction of the largest sees the mode too
 #: weakly for its shape to be compared with the others'
-MIN_PARTICIPATION = 0.1
+MIN_PARTICIPATION = 0.25
 
 
 def reference_figures(pole: complex, residues: np.ndarray, outputs, inputs, refs) -> dict:
