@@ -104,7 +104,9 @@ SETS = {
         "data": "plane_uliege_meca0062", "time": True,
         "ref_hz": [18.843, 40.122, 87.852, 89.652, 97.071, 105.200, 118.013, 125.214, 125.584,
                    129.952, 135.276, 143.372, 166.266],
-        "ref_from": "as plane_uliege_meca0062", "scale": 1.0, "bar_found": 11, "match": 0.005},
+        "ref_from": "as plane_uliege_meca0062", "scale": 1.0,
+        "also_hz": [39.7], "also_from": "as plane_uliege_meca0062",
+        "bar_found": 13, "match": 0.005},
     "wing_wsu_openmodal": {
         "what": "cruise-missile wing (Wright State lab), 18 roving FRFs to one point (OpenModal "
                 "CSV export), accelerance to the Nyquist line",
