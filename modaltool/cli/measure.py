@@ -124,7 +124,9 @@ def _frf_row(path, d, err):
               default="accelerance", show_default=True, help="FRF form to store.")
 @click.option("--merge", is_flag=True,
               help="Roving hammer: one capture per hammer point, the same sensors; write one FRF "
-                   "file with every hammer point as an input (then `modaltool fit` it).")
+                   "file with every hammer point as an input (then `modaltool fit` it). "
+                   "Captures hit at one point along different directions give one input per "
+                   "direction, named like tcp:+X, tcp:+Y.")
 @frf_options
 @capture_options
 @jobs_option
@@ -137,7 +139,8 @@ def frf(files, out, out_dir, form, merge, estimator, exp_window, force_window, k
     One file: -o OUT. Several: --out-dir DIR (one <stem>.frf.h5 each), a status line per file
     and a summary table; one bad file does not stop the others, the exit status is the worst.
     Several captures of a roving-hammer test: --merge -o OUT gives one FRF set with each
-    hammer point as an input.
+    hammer point as an input; captures hit at one point along different directions give one
+    input per direction (tcp:+X, tcp:+Y).
     """
     from modaltool.jobs.measure import frf_job, merged_frf_job
 

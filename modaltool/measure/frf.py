@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
 
+from modaltool.model.capture import direction_label
 from modaltool.model.frfset import FRFSet
 from modaltool.errors import DataQualityWarning, HitRejectedWarning, InputError, LowCoherenceWarning
 from modaltool.units import FRF_FORMS
@@ -586,7 +588,22 @@ def _response_power(sums: SpectraSums, k: int, Gff):
 
 def merge_inputs(frfsets, names=None) -> FRFSet:
     """One FRF set with the inputs of several: a roving-hammer test (the hammer at a different
-    point in each capture, the same sensors) becomes ``H[out, n_in, f]``.
+    point in each capture, the same sensors) becomes ``H[out, n_in, f]``; captures hit at one
+    point along different directions (a TCP hit along +X, then along +Y) become one reference
+    per direction.
+
+    Inputs at different points keep their names. Inputs that share a point with another input
+    (or a name, as a force channel named ``hammer`` in every file does) are named
+    ``point:direction`` (``tcp:+X``, ``tcp:+Y``; the direction as
+    :func:`modaltool.model.capture.direction_label` writes it); their point and direction are
+    kept, so the fit finds each reference's driving point. The same point along the same
+    direction twice is refused.
+
+    Examples
+    --------
+    >>> m = merge_inputs([frf_hit_x, frf_hit_y], names=["hx.h5", "hy.h5"])  # doctest: +SKIP
+    >>> [c.name for c in m.inputs]                                         # doctest: +SKIP
+    ['tcp:+X', 'tcp:+Y']
 
     Parameters
     ----------
@@ -605,8 +622,8 @@ def merge_inputs(frfsets, names=None) -> FRFSet:
     Raises
     ------
     InputError
-        Sets that do not match, naming the set and what differs; fewer than 2 sets; not one
-        name per set.
+        Sets that do not match, naming the set and what differs; the same hammer point and
+        direction in two sets; fewer than 2 sets; not one name per set.
     """
     sets = list(frfsets)
     names = list(names) if names is not None else [f"set {i}" for i in range(len(sets))]
@@ -617,7 +634,6 @@ def merge_inputs(frfsets, names=None) -> FRFSet:
         raise InputError(f"{len(names)} names for {len(sets)} FRF sets",
                          hint="give one name per set, or none")
     ref, rname = sets[0], names[0]
-    seen = {}
     for s, n in zip(sets, names, strict=True):
         what = None
         if [c.name for c in s.outputs] != [c.name for c in ref.outputs]:
@@ -633,11 +649,7 @@ def merge_inputs(frfsets, names=None) -> FRFSet:
             raise InputError(what, file=n,
                              hint="record every hammer point with the same sensors, sample "
                                   "rate and frame length")
-        for c in s.inputs:
-            if c.name in seen:
-                raise InputError(f"hammer point {c.name} is also in {seen[c.name]}", file=n,
-                                 hint="give each hammer point once")
-            seen[c.name] = n
+    inputs = _merged_inputs(sets, names)
     bands = [s.meta.get("excited_band_hz") for s in sets]
     meta = {"sources": [dict(name=str(n), source=s.meta.get("source"))
                         for s, n in zip(sets, names, strict=True)]}
@@ -650,7 +662,39 @@ def merge_inputs(frfsets, names=None) -> FRFSet:
                        for s, n in zip(sets, names, strict=True))
     return FRFSet(frequency=ref.frequency, H=np.concatenate([s.H for s in sets], axis=1),
                   coherence=np.concatenate([s.coherence for s in sets], axis=1),
-                  outputs=ref.outputs, inputs=tuple(c for s in sets for c in s.inputs),
+                  outputs=ref.outputs, inputs=inputs,
                   quantity=ref.quantity, estimator=ref.estimator,
                   n_averages=min(s.n_averages for s in sets), processing=processing,
                   sample_rate=ref.sample_rate, meta=meta)
+
+
+def _merged_inputs(sets, names) -> tuple:
+    """The input Channels of the merged sets, in order: each keeps its name unless it shares
+    its point or its name with another input, then it is ``point:direction``; the same point
+    and direction twice (or one name still taken twice) is an InputError naming the set."""
+    flat = [(c, n) for s, n in zip(sets, names, strict=True) for c in s.inputs]
+    for k, (c, n) in enumerate(flat):
+        for c0, n0 in flat[:k]:
+            if c0.point == c.point and np.allclose(c0.direction, c.direction, atol=1e-9):
+                where = "twice" if n0 == n else f"also in {n0}"
+                raise InputError(f"hammer point {_label(c)} is {where}", file=n,
+                                 hint="give each hammer point and direction once; repeat hits "
+                                      "in one capture to average them")
+    points = [c.point for c, _ in flat]
+    given = [c.name for c, _ in flat]
+    out = []
+    for c, _ in flat:
+        if points.count(c.point) > 1 or given.count(c.name) > 1:
+            c = replace(c, name=_label(c))
+        out.append(c)
+    names_out = [c.name for c in out]
+    for k, c in enumerate(out):
+        if names_out.index(c.name) != k:
+            raise InputError(f"two hammer points are both named {c.name}", file=flat[k][1],
+                             hint="name each force channel by its point and direction")
+    return tuple(out)
+
+
+def _label(c) -> str:
+    """``point:direction`` of a channel (``tcp:+X``)."""
+    return f"{c.point}:{direction_label(c.direction)}"
