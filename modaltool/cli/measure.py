@@ -188,6 +188,9 @@ def frf(files, out, out_dir, form, merge, estimator, exp_window, force_window, k
               help="RMS noise on each response, m/s².")
 @click.option("--double-hit", type=int, metavar="HIT", help="Give this hit a second pulse.")
 @click.option("--overload", metavar="CHANNEL", help="Let this response channel clip in one hit.")
+@click.option("--hit", metavar="POINT:DIR",
+              help="Hit here, e.g. tcp:+Y (default: the model's reference): an input of the "
+                   "model, or any point and direction its mode shapes have a value at.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
 @click.option("--ringdown", is_flag=True,
               help="Instead: the ring-down after commanded moves (no force; a command channel).")
@@ -208,7 +211,7 @@ def frf(files, out, out_dir, form, merge, estimator, exp_window, force_window, k
 @json_option
 @handle_errors
 def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force, noise_response,
-             double_hit, overload, seed, ringdown, profile, n_moves, distance_m, move_s,
+             double_hit, overload, hit, seed, ringdown, profile, n_moves, distance_m, move_s,
              payload_kg, rest_s, no_command, as_json):
     """A synthetic bump test of the modal model in MODEL (a modal report), written to OUT.
 
@@ -219,6 +222,9 @@ def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force,
 
     if ringdown:
         from modaltool.jobs.ringdown import simulate_ringdown_file
+
+        if hit is not None:
+            raise click.UsageError("--hit is where a hammer hits; --ringdown has no hammer")
 
         rec = simulate_ringdown_file(model, out, n_moves=n_moves, profile=profile, fs=fs,
                                      distance_m=distance_m, move_s=move_s,
@@ -240,7 +246,7 @@ def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force,
     cap = simulate_file(model, out, n_hits=n_hits, fs=fs, frame_s=frame_s,
                         pulse_s=pulse_ms * 1e-3, peak_force=peak_force, noise_force=noise_force,
                         noise_response=noise_response, double_hit=double_hit,
-                        overload=overload, seed=seed)
+                        overload=overload, seed=seed, hit=hit)
     summary = {"model": str(model), "output": str(out), "sample_rate_hz": cap.fs,
                "n_hits": n_hits, "duration_s": cap.duration,
                "channels": [c.name for c in cap.response_channels]}

@@ -275,7 +275,9 @@ def frf_job(path, *, out=None, out_dir=None, inputs=(), **opts) -> dict:
 
 def merged_frf_job(paths, *, out, **opts) -> dict:
     """``modaltool frf --merge``: the FRFs of one capture per hammer point, merged into one set
-    ``H[out, n_in, f]`` (a roving-hammer test) and written to ``out``."""
+    ``H[out, n_in, f]`` (a roving-hammer test, or one point hit along several directions: one
+    input per direction, ``tcp:+X``, ``tcp:+Y``) and written to ``out``
+    (:func:`modaltool.measure.frf.merge_inputs`)."""
     from modaltool.measure.frf import merge_inputs
 
     check_output_path(out, list(paths))

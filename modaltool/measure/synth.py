@@ -13,9 +13,9 @@ import numpy as np
 
 from modaltool.model.capture import Capture, Channel
 from modaltool.errors import InputError
-from modaltool.model.modal import ModalModel, synthesize
+from modaltool.model.modal import ModalModel, is_roving, synthesize
 
-__all__ = ["simulate", "half_sine", "decay_time"]
+__all__ = ["simulate", "hit_model", "half_sine", "decay_time"]
 
 
 #: longest frame (time between hits) ``simulate`` chooses by itself, s
@@ -45,13 +45,13 @@ def simulate(model: ModalModel, *, n_hits: int = 5, fs: float = 1024.0,
              seed: int = 0, double_hit: int | None = None, double_hit_delay_s: float = 0.015,
              double_hit_fraction: float = 0.4, overload: str | None = None,
              overload_hit: int = 0, overload_level: float = 0.6, lead_s: float = 0.1,
-             record_s: float | None = None) -> Capture:
+             record_s: float | None = None, hit: str | None = None) -> Capture:
     """A continuous impact-test record of ``model``.
 
     Parameters
     ----------
     model : ModalModel
-        Modes with shapes (or residues); hammer at the first input.
+        Modes with shapes (or residues); hammer at the first input unless ``hit`` says.
     n_hits : int
         Number of hammer hits (default 5).
     fs : float
@@ -82,12 +82,28 @@ def simulate(model: ModalModel, *, n_hits: int = 5, fs: float = 1024.0,
         Record only this long per hit: a pre-segmented capture ``(n_hits, n)`` of frames that
         start ``lead_s`` before each pulse and are cut before the ring-down ends, as a recorder
         with a short frame makes (the hits themselves are far apart and do not overlap).
+    hit : str, optional
+        Where and along what the hammer hits, ``point:direction`` (``"tcp:+Y"``, or
+        ``"tcp:[0.6, 0.8, 0]"``): one of the model's inputs, or any point and direction its
+        mode shapes have a value at (the shape projected on the direction there). Default: the
+        model's first input (its ``reference``).
 
     Returns
     -------
     Capture
         Continuous (``segmented=False``), force in N, accelerations in m/s².
+
+    Examples
+    --------
+    Hit the TCP along +X, then along +Y, and merge them into two references:
+
+    >>> from modaltool.io.report import read_report
+    >>> model = read_report("tests/data/tcp_xy_model.yaml")  # doctest: +SKIP
+    >>> hx, hy = simulate(model), simulate(model, hit="tcp:+Y")  # doctest: +SKIP
+    >>> hy.force_channel.name  # doctest: +SKIP
+    'tcp:+Y'
     """
+    model = hit_model(model, hit)
     n_hits = _checked_hits(model, n_hits, fs, pulse_s, peak_force)
     rng = np.random.default_rng(seed)
     frame_s, gap, lead = _frame(model, frame_s, fs, lead_s)
@@ -128,6 +144,49 @@ def simulate(model: ModalModel, *, n_hits: int = 5, fs: float = 1024.0,
     if segmented:
         meta["hit_starts_s"] = [k * gap / fs for k in range(n_hits)]
     return Capture(fs, force, resp, fch, outs, meta, segmented=segmented)
+
+
+def hit_model(model: ModalModel, hit: str | None) -> ModalModel:
+    """``model`` with the one input ``hit`` (``point:direction``); ``model`` when None.
+
+    An input of the model keeps its residues and residual terms; another point or direction
+    needs mode shapes that have a value there (no residues, no residual terms, not a
+    roving-hammer model, whose shapes run over its inputs).
+
+    Raises
+    ------
+    InputError
+        ``hit`` is not ``point:direction``, or the model cannot be hit there.
+    """
+    if hit is None:
+        return model
+    try:
+        at = Channel.from_name(hit, "force")
+    except InputError as exc:
+        raise InputError(f"`hit` {hit!r}: {exc.what}", hint="give it as point:direction, "
+                         "e.g. tcp:+Y") from None
+    at = Channel("", at.point, at.direction, "force")
+    for k, c in enumerate(model.inputs):
+        if c.point == at.point and np.allclose(c.direction, at.direction, atol=1e-9):
+            # the residues of that input (a roving model's shapes run over its inputs, so they
+            # do not survive dropping the others)
+            R = model.residue_matrix()[:, :, k:k + 1]
+            modes = tuple(m.with_(residues=r, shape=None) for m, r in zip(model.modes, R,
+                                                                          strict=True))
+
+            def one(r, k=k):
+                return None if r is None else np.asarray(r)[:, k:k + 1]
+            return model.with_(modes=modes, inputs=(c,), lower_residual=one(model.lower_residual),
+                               upper_residual=one(model.upper_residual))
+    names = ", ".join(c.name for c in model.inputs)
+    if (is_roving(model.outputs, model.inputs) or model.lower_residual is not None
+            or model.upper_residual is not None or any(m.shape is None for m in model.modes)):
+        raise InputError(f"cannot hit {at.name}: the model is known only for its inputs ({names})",
+                         hint="hit one of them, or give mode shapes over the outputs and no "
+                              "residual terms")
+    hit_at = model.with_(inputs=(at,))
+    hit_at.residue_matrix()  # a shape with no value at the hit point is refused here
+    return hit_at
 
 
 def _checked_hits(model, n_hits, fs, pulse_s, peak_force) -> int:
