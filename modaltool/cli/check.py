@@ -95,18 +95,21 @@ def _estimator_xscale(func):
 @click.argument("file", type=click.Path(dir_okay=False))
 @figure_options
 @_estimator_xscale
+@click.option("--mmif/--no-mmif", default=None,
+              help="Draw the MMIF panel (default: when the set has several references).")
 @layout_options
 @json_option
 @handle_errors
-def plot_cmif_cmd(file, out, dpi, size, estimator, xscale, as_json, **layout):
-    """CMIF (every singular value of the FRF matrix) and the sum of the FRF magnitudes."""
+def plot_cmif_cmd(file, out, dpi, size, estimator, xscale, mmif, as_json, **layout):
+    """CMIF (every singular value of the FRF matrix, from every reference; a peak several
+    modes share is marked "n modes"), MMIF and the sum of the FRF magnitudes."""
     from modaltool.atomic import check_output_path
     from modaltool.jobs.plot import load_frfs
     from modaltool.plots.quality import plot_cmif
 
     check_output_path(out, [file])
     frf = load_frfs([file], estimators=(estimator,), layout=layout)[0]
-    save_plot(plot_cmif(frf, xscale=xscale), out, dpi, size, [file], as_json, "cmif")
+    save_plot(plot_cmif(frf, xscale=xscale, mmif=mmif), out, dpi, size, [file], as_json, "cmif")
 
 
 @plot.command("scatter")

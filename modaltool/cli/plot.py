@@ -99,7 +99,7 @@ def plot_frf_cmd(files, out, dpi, size, estimators, labels, form, channels, xsca
 
 
 def _fit_plot(report, data, out, dpi, size, channels, xscale, estimator, stabilisation,
-              overlay, as_json, layout, what):
+              overlay, as_json, layout, what, background="cmif"):
     from modaltool.atomic import check_output_path
     from modaltool.jobs.plot import fit_figures
 
@@ -107,7 +107,7 @@ def _fit_plot(report, data, out, dpi, size, channels, xscale, estimator, stabili
     check_output_path(out, inputs)
     figs = fit_figures(report, data, stabilisation=stabilisation, overlay=overlay,
                        channels=list(channels) or None, xscale=xscale, estimator=estimator,
-                       layout=layout)
+                       layout=layout, background=background)
     save_plot(figs[-1], out, dpi, size, inputs, as_json, what)
 
 
@@ -139,14 +139,19 @@ def plot_fit_cmd(report, data, out, dpi, size, stabilisation, channels, xscale, 
 @click.option("--data", type=click.Path(dir_okay=False),
               help="The capture or FRF file: its CMIF is drawn behind the poles.")
 @figure_options
+@click.option("--background", type=click.Choice(["cmif", "mmif", "sum"]), default="cmif",
+              show_default=True,
+              help="Behind the poles (with --data): every CMIF curve from every reference, the "
+                   "MMIF, or the sum of |H|.")
 @report_frf_options
 @layout_options
 @json_option
 @handle_errors
-def plot_stabilisation_cmd(report, data, out, dpi, size, xscale, estimator, as_json, **layout):
+def plot_stabilisation_cmd(report, data, out, dpi, size, background, xscale, estimator, as_json,
+                           **layout):
     """Stabilisation diagram of a report: poles per order, selected clusters, CMIF behind."""
     _fit_plot(report, data, out, dpi, size, (), xscale, estimator, True, False, as_json, layout,
-              "stabilisation")
+              "stabilisation", background)
 
 
 _SHAPER_FLAGS = tuple((e.name, e.label) for e in SHAPERS if e.overlay)

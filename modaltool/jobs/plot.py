@@ -147,9 +147,11 @@ def data_frf(model, report, data, *, estimator=None, layout=None):
 
 
 def fit_figures(report, data=None, *, stabilisation=False, overlay=True, channels=None,
-                xscale="auto", estimator=None, layout=None):
+                xscale="auto", estimator=None, layout=None, background="cmif"):
     """The overlay and/or stabilisation figure of a report, with the FRFs of ``data`` (made
-    with the settings the report records; ``estimator`` overrides its estimator).
+    with the settings the report records; ``estimator`` overrides its estimator;
+    ``background`` what the stabilisation diagram has behind it: ``"cmif"``, ``"mmif"``,
+    ``"sum"``).
 
     Warns (DataQualityWarning) when ``data`` is not the file the report names by hash.
     """
@@ -167,7 +169,7 @@ def fit_figures(report, data=None, *, stabilisation=False, overlay=True, channel
                              hint="give --data CAPTURE_OR_FRF")
         figs.append(plot_fit(model, frf, channels=channels, xscale=xscale))
     if stabilisation:
-        figs.append(plot_stabilisation(model, frf, xscale=xscale))
+        figs.append(plot_stabilisation(model, frf, xscale=xscale, background=background))
     return figs
 
 

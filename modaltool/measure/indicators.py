@@ -8,6 +8,7 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["cmif", "cmif_curves", "peaks", "frf_noise", "cmif_peak_counts", "CMIFPeaks", "mmif",
+           "shared_peaks",
            "SHARED_PEAK_DB", "PEAK_PROMINENCE_DB"]
 
 #: a singular value counts at a CMIF peak only within this many dB of the first there
@@ -125,6 +126,43 @@ def cmif_peak_counts(frequency_hz, H, *, noise=None, shared_db: float = SHARED_P
     nz = np.zeros(f.size) if noise is None else np.broadcast_to(np.asarray(noise, float), f.shape)
     counts = np.array([_significant(S, i, nz[i], shared_db) for i in idx], dtype=int)
     return CMIFPeaks(idx, f[idx], counts)
+
+
+def shared_peaks(frf, band=None, *, shared_db: float = SHARED_PEAK_DB,
+                 prominence_db: float = PEAK_PROMINENCE_DB) -> CMIFPeaks:
+    """:func:`cmif_peak_counts` of an FRF set over all its references, with the noise rule from
+    its coherence and number of averages (:func:`frf_noise`).
+
+    Parameters
+    ----------
+    frf : FRFSet
+    band : (float, float), optional
+        Lines searched, Hz (default the excited band the set records, else every line above
+        0 Hz).
+    shared_db, prominence_db : float
+        As :func:`cmif_peak_counts` takes them, dB.
+
+    Returns
+    -------
+    CMIFPeaks
+        ``index`` into ``frf.frequency``.
+
+    Examples
+    --------
+    >>> p = shared_peaks(read_frf("xy.frf.h5"))  # doctest: +SKIP
+    >>> p.frequency_hz, p.count                  # doctest: +SKIP
+    (array([12.  , 20.  , 47.  ]), array([1, 2, 1]))
+    """
+    f = frf.frequency
+    lo, hi = band or frf.meta.get("excited_band_hz") or (0.0, float(f[-1]))
+    sel = np.flatnonzero((f >= lo) & (f <= hi) & (f > 0))
+    if sel.size < 3:
+        return CMIFPeaks(np.zeros(0, int), np.zeros(0), np.zeros(0, int))
+    H = frf.H[..., sel]
+    noise = frf_noise(H, frf.coherence[..., sel], frf.n_averages)
+    p = cmif_peak_counts(f[sel], H, noise=noise, shared_db=shared_db,
+                         prominence_db=prominence_db)
+    return CMIFPeaks(sel[p.index], p.frequency_hz, p.count)
 
 
 def _significant(S: np.ndarray, i: int, noise: float, shared_db: float) -> int:

@@ -260,7 +260,8 @@ def _stab_dict(model):
 def plot_stabilisation(model, frf=None, *, background: str = "cmif", xscale: str = "auto",
                        band=None, title: str | None = None, size=None):
     """Stabilisation diagram: poles per model order by stability status, the selected clusters
-    highlighted, the CMIF (or the sum) of the FRFs behind on a second y axis.
+    highlighted, the CMIF of the FRFs from every reference (or their MMIF, or their sum)
+    behind on a second y axis.
 
     Parameters
     ----------
@@ -268,8 +269,10 @@ def plot_stabilisation(model, frf=None, *, background: str = "cmif", xscale: str
         A fitted model (``meta["stabilisation"]``) or that dict itself.
     frf : FRFSet, optional
         The FRFs behind the diagram (drawn as accelerance, the form the fit uses).
-    background : {"cmif", "sum"}
-        Singular values of H at each line, or the sum of |H| over all FRFs.
+    background : {"cmif", "sum", "mmif"}
+        Every singular value of ``H[:, :, f]`` at each line (the peaks that several modes
+        share marked ``n modes``, :func:`modaltool.measure.indicators.shared_peaks`), the
+        sum of |H| over all FRFs, or the MMIF eigenvalues (0–1, dipping at the modes).
     xscale : {"auto", "log", "linear"}
     band : (float, float), optional
         Frequency range, Hz (default the diagram's band).
@@ -284,8 +287,8 @@ def plot_stabilisation(model, frf=None, *, background: str = "cmif", xscale: str
     """
     from matplotlib.lines import Line2D
 
-    if background not in ("cmif", "sum"):
-        raise InputError(f"`background` must be cmif or sum, got {background!r}")
+    if background not in ("cmif", "sum", "mmif"):
+        raise InputError(f"`background` must be cmif, sum or mmif, got {background!r}")
     stab = _stab_dict(model)
     order = np.asarray(stab["order"], float)
     freq = np.asarray(stab["frequency_hz"], float)
@@ -324,32 +327,7 @@ def plot_stabilisation(model, frf=None, *, background: str = "cmif", xscale: str
         handles.append(Line2D([], [], ls="none", marker="o", mfc="none", ms=8, mec=GREY))
         labels.append("cluster, not selected")
     if frf is not None:
-        acc = frf.to("accelerance")
-        fs = acc.frequency
-        sel = (fs >= lo) & (fs <= hi) & (fs > 0)
-        ax2 = ax.twinx()
-        ax2.grid(False)
-        ax2.spines["right"].set_visible(True)
-        unit = frf_unit_label("accelerance")
-        if background == "cmif":
-            sv = cmif(acc.H[..., sel])
-            for k, row in enumerate(sv):
-                ax2.plot(fs[sel], db(row), color="#a6a6a6" if k == 0 else LIGHT_GREY, lw=1.0,
-                         zorder=1)
-            ax2.set_ylabel(f"CMIF (dB re 1 {unit})")
-            handles.append(Line2D([], [], color="#a6a6a6"))
-            labels.append("CMIF of the FRFs")
-        else:
-            ssum = np.sum(np.abs(acc.H[..., sel]).reshape(-1, int(sel.sum())), axis=0)
-            ax2.plot(fs[sel], db(ssum), color="#a6a6a6", lw=1.0, zorder=1)
-            ax2.set_ylabel(f"Σ|H| (dB re 1 {unit})")
-            handles.append(Line2D([], [], color="#a6a6a6"))
-            labels.append("sum of |H|")
-        lo2, hi2 = ax2.get_ylim()
-        ax2.set_ylim(lo2, hi2 + 0.2 * (hi2 - lo2))  # peaks clear of the mode numbers
-        # the poles in front of the curve
-        ax.set_zorder(ax2.get_zorder() + 1)
-        ax.patch.set_visible(False)
+        _background(ax, frf, background, lo, hi, handles, labels)
     crit = stab.get("criteria") or {}
     if crit:
         ax.set_title(f"Criteria: Δf < {100 * crit.get('frequency', 0):.3g} %, "
@@ -358,6 +336,65 @@ def plot_stabilisation(model, frf=None, *, background: str = "cmif", xscale: str
     fig.legend(handles, labels, loc="outside right upper")
     fig.suptitle(title or f"Stabilisation diagram, {len(selected)} modes selected")
     return fig
+
+
+def _background(ax, frf, background, lo, hi, handles, labels) -> None:
+    """The curve behind the stabilisation diagram, on a second y axis, with its legend entry."""
+    from matplotlib.lines import Line2D
+
+    acc = frf.to("accelerance")
+    fs = acc.frequency
+    sel = (fs >= lo) & (fs <= hi) & (fs > 0)
+    ax2 = ax.twinx()
+    ax2.grid(False)
+    ax2.spines["right"].set_visible(True)
+    unit = frf_unit_label("accelerance")
+    if background == "cmif":
+        sv = cmif(acc.H[..., sel])
+        for k, row in enumerate(sv):
+            ax2.plot(fs[sel], db(row), color="#a6a6a6" if k == 0 else LIGHT_GREY, lw=1.0,
+                     zorder=1)
+        ax2.set_ylabel(f"CMIF (dB re 1 {unit})")
+        labels.append("CMIF of the FRFs" if acc.n_in == 1 or acc.n_out == 1
+                      else f"CMIF of the {acc.n_out} x {acc.n_in} FRFs, σ1…σ{len(sv)}")
+        if len(sv) > 1:
+            _shared_marks(ax2, acc, lo, hi)
+    elif background == "mmif":
+        from modaltool.measure.indicators import mmif
+
+        lam = mmif(acc.H[..., sel], "accelerance")
+        for k, row in enumerate(lam):
+            ax2.plot(fs[sel], row, color="#a6a6a6" if k == 0 else LIGHT_GREY, lw=1.0, zorder=1)
+        ax2.set_ylabel("MMIF (–)")
+        labels.append("MMIF of the FRFs" + (f", λ1…λ{len(lam)}" if len(lam) > 1 else ""))
+    else:
+        ssum = np.sum(np.abs(acc.H[..., sel]).reshape(-1, int(sel.sum())), axis=0)
+        ax2.plot(fs[sel], db(ssum), color="#a6a6a6", lw=1.0, zorder=1)
+        ax2.set_ylabel(f"Σ|H| (dB re 1 {unit})")
+        labels.append("sum of |H|")
+    handles.append(Line2D([], [], color="#a6a6a6"))
+    lo2, hi2 = ax2.get_ylim()
+    ax2.set_ylim(lo2, hi2 + 0.2 * (hi2 - lo2))  # peaks clear of the mode numbers
+    # the poles in front of the curve
+    ax.set_zorder(ax2.get_zorder() + 1)
+    ax.patch.set_visible(False)
+
+
+def _shared_marks(ax2, acc, lo, hi) -> None:
+    """The CMIF peaks in the band that several modes share: a mark on each, ``n modes`` at the
+    foot of the diagram."""
+    from modaltool.measure.indicators import shared_peaks
+
+    band = acc.meta.get("excited_band_hz")
+    band = (max(lo, band[0]), min(hi, band[1])) if band else (lo, hi)
+    p = shared_peaks(acc, band)
+    f = acc.frequency
+    for i, n in zip(p.index, p.count, strict=True):
+        if n >= 2:  # a mark on the peak, the count at the foot of the diagram (clear of poles)
+            ax2.plot([f[i]], [float(db(cmif(acc.H[..., i:i + 1])[0, 0]))], ls="none",
+                     marker="v", ms=5, color=GREY, zorder=1)
+            ax2.text(f[i], 0.012, f"{n} modes", transform=ax2.get_xaxis_transform(),
+                     ha="center", va="bottom", fontsize=7.5, color=GREY)
 
 
 def _sub_band_poles(ax, stab, order, freq, status) -> tuple:

@@ -1,4 +1,4 @@
-"""Figures of the FRF quality checks: CMIF and the sum of FRFs, the hits' FRFs overlaid.
+"""Figures of the FRF quality checks: CMIF, MMIF and the sum of FRFs, the hits' FRFs overlaid.
 
 Every function returns a :class:`matplotlib.figure.Figure`; matplotlib is imported inside them.
 """
@@ -17,33 +17,47 @@ def frf_sum(H) -> np.ndarray:
 
 
 @styled
-def plot_cmif(frf, *, xscale: str = "auto"):
-    """The complex mode indicator function (every singular value of ``H[:, :, f]``, dB) and the
-    sum of the FRF magnitudes (dB), two panels over frequency.
+def plot_cmif(frf, *, xscale: str = "auto", mmif: bool | None = None):
+    """The complex mode indicator function over every reference (every singular value of
+    ``H[:, :, f]``, dB) with the peaks that several modes share marked, the multivariate mode
+    indicator function (MMIF, eigenvalues 0–1) and the sum of the FRF magnitudes (dB), panels
+    over frequency.
 
     Parameters
     ----------
     frf : FRFSet
     xscale : {"auto", "log", "linear"}
+    mmif : bool, optional
+        Draw the MMIF panel; default when the set has several references (inputs, or outputs
+        of a roving set: ``min(n_out, n_in) ≥ 2``).
 
     Returns
     -------
     matplotlib.figure.Figure
+        Axes: the CMIF, the MMIF (when drawn), the sum. A CMIF peak that ``n ≥ 2`` singular
+        values share (:func:`modaltool.measure.indicators.shared_peaks`) is marked ``n modes``.
     """
+    from modaltool.measure.indicators import shared_peaks
     from modaltool.plots.fit import cmif
 
     f = frf.frequency
     unit = frf_unit_label(frf.quantity)
     S = cmif(frf.H)
-    fig = new_figure((8.0, 6.0))
-    ax_c, ax_s = fig.subplots(2, 1, sharex=True)
+    if mmif is None:
+        mmif = min(frf.n_out, frf.n_in) >= 2
+    fig = new_figure((8.0, 8.0 if mmif else 6.0))
+    axes = fig.subplots(3 if mmif else 2, 1, sharex=True)
+    ax_c, ax_s = axes[0], axes[-1]
     for k, s in enumerate(S):
         ax_c.plot(f, db(s), color=PALETTE[k % len(PALETTE)], lw=1.2 if k == 0 else 0.9,
                   label=f"σ{k + 1}")
     ax_c.set_ylabel(f"Singular value (dB re 1 {unit})")
     ax_c.set_title(f"CMIF of {frf.n_out} x {frf.n_in} FRFs")
     if len(S) > 1:
+        _mark_shared(ax_c, f, S[0], shared_peaks(frf))
         ax_c.legend(loc="best", ncols=min(len(S), 4))
+    if mmif:
+        _mmif_panel(axes[1], frf)
     ax_s.plot(f, db(frf_sum(frf.H)), color=PALETTE[0])
     ax_s.set_ylabel(f"Σ|H| (dB re 1 {unit})")
     ax_s.set_title(f"Sum of the {frf.n_out * frf.n_in} FRF magnitudes")
@@ -52,6 +66,30 @@ def plot_cmif(frf, *, xscale: str = "auto"):
     ax_s.set_xscale(scale)
     ax_s.set_xlim(float(f[0]), float(f[-1]))
     return fig
+
+
+def _mark_shared(ax, f, s1, peaks) -> None:
+    """Mark the CMIF peaks that several modes share, ``n modes`` above each."""
+    for i, n in zip(peaks.index, peaks.count, strict=True):
+        if n >= 2:
+            ax.plot([f[i]], [db(s1[i])], ls="none", marker="v", color=GREY, ms=5)
+            ax.annotate(f"{n} modes", (f[i], db(s1[i])), xytext=(0, 7),
+                        textcoords="offset points", ha="center", fontsize=8, color=GREY)
+
+
+def _mmif_panel(ax, frf) -> None:
+    """The MMIF eigenvalues of the set, smallest first."""
+    from modaltool.measure.indicators import mmif as mmif_curves
+
+    lam = mmif_curves(frf.H, frf.quantity)
+    for k, row in enumerate(lam):
+        ax.plot(frf.frequency, row, color=PALETTE[k % len(PALETTE)],
+                lw=1.2 if k == 0 else 0.9, label=f"λ{k + 1}")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_ylabel("MMIF (–)")
+    ax.set_title("MMIF: λ1 dips at each mode, λ2 too where two modes share a line")
+    if len(lam) > 1:
+        ax.legend(loc="lower right", ncols=min(len(lam), 4))
 
 
 @styled
