@@ -63,7 +63,7 @@ def test_close_pair_with_two_shapes_gives_two():
 
 
 def test_neighbour_on_the_flank_is_not_a_shared_peak():
-    # 20 and 22 Hz: at 20 Hz σ2 = |h(22)| is only −15 dB below σ1 (rule 1 passes), but it
+    # 20 and 22 Hz: at 20 Hz σ2 = |h(22)| is only −17 dB below σ1 (rule 1 passes), but it
     # peaks at ~21 Hz, between the modes, outside the 20 Hz half-power band (rule 2)
     h1, h2 = sdof(20.0), sdof(22.0)
     i = at(20.0)
