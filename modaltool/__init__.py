@@ -26,6 +26,8 @@ _LAZY = {
     "estimate_frf": "measure.frf", "merge_inputs": "measure.frf",
     "segment": "measure.hits", "check_hits": "measure.hits", "prepare_hits": "measure.hits",
     "simulate": "measure.synth",
+    "cmif_peak_counts": "measure.indicators", "shared_peaks": "measure.indicators",
+    "mmif": "measure.indicators",
     "describe": "jobs.measure", "frf_from_file": "jobs.measure", "simulate_file": "jobs.measure",
     "read_report": "io.report", "write_report": "io.report", "report_text": "io.report",
     "report_dict": "io.report",
