@@ -134,3 +134,17 @@ def test_mmif_zero_lines_and_bad_form():
     with pytest.raises(InputError, match="`quantity` must be accelerance, receptance or "
                                          "mobility, got 'inertance'"):
         mmif(H, "inertance")
+
+
+def test_ripple_on_a_flank_is_not_a_peak():
+    # σ2 = |h(22)| with a ±0.4 dB ripple (0.05 Hz period): local maxima inside the 20 Hz
+    # half-power band, none 3 dB above its bases (rule 2 asks σ1's prominence of σ2's peaks)
+    h2 = sdof(22.0) * (1 + 0.05 * np.sin(2 * np.pi * F / 0.05))
+    H = two_by_three(sdof(20.0), h2)
+    s2 = cmif_curves(H)[1]
+    band = np.flatnonzero(np.abs(F - 20.0) < 0.3)
+    inner = s2[band]
+    assert np.any((inner[1:-1] > inner[:-2]) & (inner[1:-1] >= inner[2:]))  # wiggles there
+    for prominence, n in ((3.0, 1), (0.1, 2)):
+        p = cmif_peak_counts(F, H, prominence_db=prominence)
+        assert p.frequency_hz[0] == pytest.approx(20.0, abs=0.01) and p.count[0] == n

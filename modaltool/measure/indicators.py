@@ -82,9 +82,11 @@ def cmif_peak_counts(frequency_hz, H, *, noise=None, shared_db: float = SHARED_P
     k-th singular value σ_k is significant when all three hold:
 
     1. σ_k(i) is within ``shared_db`` (20 dB) of σ_1(i);
-    2. σ_k has a peak of its own in the half-power band of σ_1's peak (the lines around ``i``
-       where σ_1 > σ_1(i)/√2; at least the lines beside ``i``): a close mode with another
-       shape raises σ_2 on σ_1's flank, but σ_2 then peaks between the two, outside the band;
+    2. σ_k has a peak of its own, as prominent as σ_1's must be (``prominence_db``), in the
+       half-power band of σ_1's peak (the lines around ``i`` where σ_1 > σ_1(i)/√2; at least
+       the lines beside ``i``): a close mode with another shape raises σ_2 on σ_1's flank, but
+       σ_2 then peaks between the two, outside the band; the wiggles of a measured σ_2 are
+       not peaks;
     3. σ_k(i) is above ``noise[i]``, the size of the FRFs' random error (``‖E‖_F``, see
        :func:`frf_noise`): by Weyl's inequality a random error E moves no singular value by
        more than ``‖E‖_2 ≤ ‖E‖_F``, so σ_k above it is not noise alone.
@@ -121,10 +123,11 @@ def cmif_peak_counts(frequency_hz, H, *, noise=None, shared_db: float = SHARED_P
     """
     f = np.asarray(frequency_hz, float)
     S = cmif_curves(H)
-    s1 = 20.0 * np.log10(np.maximum(S[0], 1e-300))
-    idx = peaks(s1, prominence_db)
+    L = 20.0 * np.log10(np.maximum(S, 1e-300))
+    idx = peaks(L[0], prominence_db)
     nz = np.zeros(f.size) if noise is None else np.broadcast_to(np.asarray(noise, float), f.shape)
-    counts = np.array([_significant(S, i, nz[i], shared_db) for i in idx], dtype=int)
+    own = [peaks(row, prominence_db) for row in L[1:]] if idx.size else []
+    counts = np.array([_significant(S, own, i, nz[i], shared_db) for i in idx], dtype=int)
     return CMIFPeaks(idx, f[idx], counts)
 
 
@@ -165,9 +168,9 @@ def shared_peaks(frf, band=None, *, shared_db: float = SHARED_PEAK_DB,
     return CMIFPeaks(sel[p.index], p.frequency_hz, p.count)
 
 
-def _significant(S: np.ndarray, i: int, noise: float, shared_db: float) -> int:
-    """How many singular values of ``S[k, f]`` count at the peak ``i`` of ``S[0]``
-    (the three rules of :func:`cmif_peak_counts`)."""
+def _significant(S: np.ndarray, own: list, i: int, noise: float, shared_db: float) -> int:
+    """How many singular values of ``S[k, f]`` count at the peak ``i`` of ``S[0]`` (the three
+    rules of :func:`cmif_peak_counts`); ``own[k - 1]`` the lines where σ_k has its peaks."""
     half = S[0, i] / np.sqrt(2.0)
     lo = i
     while lo > 0 and S[0, lo - 1] > half:
@@ -175,15 +178,14 @@ def _significant(S: np.ndarray, i: int, noise: float, shared_db: float) -> int:
     hi = i
     while hi < S.shape[1] - 1 and S[0, hi + 1] > half:
         hi += 1
-    lo, hi = max(min(lo, i - 1), 1), min(max(hi, i + 1), S.shape[1] - 2)
+    lo, hi = min(lo, i - 1), max(hi, i + 1)
     count = 1
     for k in range(1, S.shape[0]):
         v = S[k, i]
         if not (v >= S[0, i] * 10 ** (-shared_db / 20) and v > noise):
             break  # the singular values are sorted: no later one passes either
-        seg = S[k, lo - 1:hi + 2]
-        inner = seg[1:-1]
-        if np.any((inner > seg[:-2]) & (inner >= seg[2:])):
+        p = own[k - 1]
+        if np.any((p >= lo) & (p <= hi)):
             count += 1
     return count
 
