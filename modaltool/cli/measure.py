@@ -139,7 +139,9 @@ def _frf_row(path, d, err):
               default="accelerance", show_default=True, help="FRF form to store.")
 @click.option("--merge", is_flag=True,
               help="Roving hammer: one capture per hammer point, the same sensors; write one FRF "
-                   "file with every hammer point as an input (then `modaltool fit` it).")
+                   "file with every hammer point as an input (then `modaltool fit` it). "
+                   "Captures hit at one point along different directions give one input per "
+                   "direction, named like tcp:+X, tcp:+Y.")
 @frf_options
 @capture_options
 @jobs_option
@@ -152,7 +154,8 @@ def frf(files, out, out_dir, form, merge, estimator, exp_window, force_window, k
     One file: -o OUT. Several: --out-dir DIR (one <stem>.frf.h5 each), a status line per file
     and a summary table; one bad file does not stop the others, the exit status is the worst.
     Several captures of a roving-hammer test: --merge -o OUT gives one FRF set with each
-    hammer point as an input.
+    hammer point as an input; captures hit at one point along different directions give one
+    input per direction (tcp:+X, tcp:+Y).
     """
     from modaltool.jobs.measure import frf_job, merged_frf_job
 
@@ -200,6 +203,9 @@ def frf(files, out, out_dir, form, merge, estimator, exp_window, force_window, k
               help="RMS noise on each response, m/s².")
 @click.option("--double-hit", type=int, metavar="HIT", help="Give this hit a second pulse.")
 @click.option("--overload", metavar="CHANNEL", help="Let this response channel clip in one hit.")
+@click.option("--hit", metavar="POINT:DIR",
+              help="Hit here, e.g. tcp:+Y (default: the model's reference): an input of the "
+                   "model, or any point and direction its mode shapes have a value at.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
 @click.option("--ringdown", is_flag=True,
               help="Instead: the ring-down after commanded moves (no force; a command channel).")
@@ -229,7 +235,7 @@ def frf(files, out, out_dir, form, merge, estimator, exp_window, force_window, k
 @json_option
 @handle_errors
 def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force, noise_response,
-             double_hit, overload, seed, ringdown, profile, n_moves, distance_m, move_s,
+             double_hit, overload, hit, seed, ringdown, profile, n_moves, distance_m, move_s,
              payload_kg, rest_s, no_command, shakers, duration_s, drive_rms, drive_coherence,
              as_json):
     """A synthetic bump test of the modal model in MODEL (a modal report), written to OUT.
@@ -242,6 +248,10 @@ def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force,
 
     if shakers is not None:
         from modaltool.jobs.measure import simulate_shakers_file
+
+        if hit is not None:
+            raise click.UsageError("--hit is where a hammer hits; --shakers drive the model "
+                                   "at their own channels")
 
         names = [s.strip() for s in shakers.split(",") if s.strip()]
         cap = simulate_shakers_file(model, out, shakers=names, fs=fs, duration_s=duration_s,
@@ -261,6 +271,9 @@ def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force,
 
     if ringdown:
         from modaltool.jobs.ringdown import simulate_ringdown_file
+
+        if hit is not None:
+            raise click.UsageError("--hit is where a hammer hits; --ringdown has no hammer")
 
         rec = simulate_ringdown_file(model, out, n_moves=n_moves, profile=profile, fs=fs,
                                      distance_m=distance_m, move_s=move_s,
@@ -282,7 +295,7 @@ def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force,
     cap = simulate_file(model, out, n_hits=n_hits, fs=fs, frame_s=frame_s,
                         pulse_s=pulse_ms * 1e-3, peak_force=peak_force, noise_force=noise_force,
                         noise_response=noise_response, double_hit=double_hit,
-                        overload=overload, seed=seed)
+                        overload=overload, seed=seed, hit=hit)
     summary = {"model": str(model), "output": str(out), "sample_rate_hz": cap.fs,
                "n_hits": n_hits, "duration_s": cap.duration,
                "channels": [c.name for c in cap.response_channels]}
