@@ -331,3 +331,42 @@ def test_fit_judges_noise_by_the_multiple_coherence():
     m = fit_modes(both)
     assert len(m.modes) == 4 and not m.meta.get("candidates")
     assert m.meta["fit"]["coherence_in_band"]["worst_median"] == pytest.approx(0.99)
+
+
+class TestTwoDirectionHammerTest:
+    """The issue's case end to end: a TCP hit once along +X and once along +Y (simulated hammer
+    captures with noise), `frf hx.h5 hy.h5 --merge`, `fit` with no options."""
+
+    def test_close_pair_from_two_hit_directions(self, tmp_path):
+        from click.testing import CliRunner
+
+        from two_direction import make_two_direction_set
+
+        from modaltool.cli import main
+        from modaltool.io.report import read_report
+
+        xy = make_two_direction_set(tmp_path, n_hits=5, noise_force=0.05,
+                                    noise_response=2e-3, seed=3)
+        out = tmp_path / "xy.report.yaml"
+        res = CliRunner().invoke(main, ["fit", str(xy["merged"]), "-o", str(out)])
+        assert res.exit_code == 0, res.output
+        rep = read_report(out)
+        truth = {12.0: (0.15, 0.12, 0.05), 20.0: (0.3, 0, 0), 20.1: (0, 0.3, 0),
+                 47.0: (0.10, -0.15, 0.20)}
+        assert len(rep.modes) == 4
+        for m, (fn, phi) in zip(rep.modes, truth.items(), strict=True):
+            assert m.frequency_hz == pytest.approx(fn, rel=2e-4)
+            assert m.damping_ratio == pytest.approx(0.015, rel=0.03)
+            assert mac(m.shape, np.array(phi)) > 0.999
+            # effective mass where the mode moves most (its modal_mass_at reference)
+            assert m.modal_mass_kg == pytest.approx(1 / max(abs(x) for x in phi[:2]) ** 2,
+                                                    rel=0.02)
+        assert rep.modes[1].extra["modal_mass_at"] == "tcp:+X"
+        assert rep.modes[2].extra["modal_mass_at"] == "tcp:+Y"
+        # one common denominator over the same FRFs returns the pair as one mode
+        res = CliRunner().invoke(main, ["fit", str(xy["merged"]), "--references", "none",
+                                        "--json"])
+        assert res.exit_code == 0
+        import json
+
+        assert json.loads(res.output)["n_modes"] == 3

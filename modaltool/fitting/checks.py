@@ -59,7 +59,13 @@ def _bandwidth(lam) -> np.ndarray:
     return 2 * (-lam.real) / (2 * math.pi)
 
 
-def merge_unresolved(frequency_hz, poles, residues, mpcs=None, second_peak=None) -> tuple:
+#: two poles whose participation vectors over the references have a MAC below this are two
+#: modes (they move along other directions), however close
+DISTINCT_PARTICIPATION_MAC = 0.5
+
+
+def merge_unresolved(frequency_hz, poles, residues, mpcs=None, second_peak=None,
+                     participation=None) -> tuple:
     """Groups of poles that are one peak the resolution cannot split, and a start for each.
 
     Two poles are one peak when they lie within one line of each other — the data cannot
@@ -85,6 +91,12 @@ def merge_unresolved(frequency_hz, poles, residues, mpcs=None, second_peak=None)
         :data:`SAME_PEAK` of the wider one's half-power bandwidth with residue vectors alike
         (MAC above :data:`SAME_SHAPE_MAC`) are one peak — one physical mode — unless it does:
         two modes that close need two singular values to show.
+    participation : ndarray, complex, shape (n, n_ref), optional
+        Each pole's participation vector over the references (several references). Two poles
+        whose participations have a MAC below :data:`DISTINCT_PARTICIPATION_MAC` are never
+        merged, not even within one line: the references see two modes moving along other
+        directions (a wrist's X and Y bending), which one reference could not tell apart. A
+        roving test's scatter of one mode has one participation over its fixed sensors.
 
     Returns
     -------
@@ -99,6 +111,7 @@ def merge_unresolved(frequency_hz, poles, residues, mpcs=None, second_peak=None)
     order = np.argsort(np.abs(lam))
     lam, res = lam[order], np.asarray(residues)[order]
     mp = None if mpcs is None else np.asarray(mpcs, float)[order]
+    part = None if participation is None else np.asarray(participation)[order]
     fr = np.abs(lam) / (2 * math.pi)
     bw = _bandwidth(lam)
     groups, cur = [], [0]
@@ -111,7 +124,8 @@ def merge_unresolved(frequency_hz, poles, residues, mpcs=None, second_peak=None)
                     or (gap < SAME_PEAK * max(bw[i], bw[j]) and m > SAME_SHAPE_MAC))
         if one_peak and second_peak is not None and gap >= df and second_peak(fr[j], fr[i]):
             one_peak = False  # two singular values show two modes
-        if gap < df or (gap < 2 * df and both_complex) or one_peak:
+        distinct = part is not None and mac(part[i], part[j]) < DISTINCT_PARTICIPATION_MAC
+        if not distinct and (gap < df or (gap < 2 * df and both_complex) or one_peak):
             cur.append(i)
         else:
             groups.append(cur)

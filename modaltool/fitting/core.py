@@ -454,7 +454,15 @@ NEAR_TOL = 0.05
 NEAR_LINES = 3
 
 
-def _merge_split(f, Y, quantity, lam, *, n_modes, shape_idx, dims=None, rounds=3):
+def _participation(residues, dims, refs) -> np.ndarray:
+    """A pole's participation over the references: the leading singular vector, on the
+    references' side, of its residues as an (n_out, n_in) matrix."""
+    R = np.asarray(residues).reshape(dims)
+    R = (R.T if refs.side == "outputs" else R)[:, list(refs.index)]
+    return np.linalg.svd(R, full_matrices=False)[2][0].conj()
+
+
+def _merge_split(f, Y, quantity, lam, *, n_modes, shape_idx, dims=None, rounds=3, refs=None):
     """Poles a fraction of a line apart that model one narrow peak (leakage, or a roving
     test's scatter), or two poles within one peak with one shape → one pole (unless ``dims``,
     ``(n_out, n_in)``, give a second CMIF curve that peaks there); again after the refinement,
@@ -470,9 +478,12 @@ def _merge_split(f, Y, quantity, lam, *, n_modes, shape_idx, dims=None, rounds=3
         if lam.size < 2:
             break
         res = lsfd(f, Y, lam, quantity)
+        part = None
+        if refs is not None and refs.n_ref > 1 and dims is not None:
+            part = np.array([_participation(r, dims, refs) for r in res.residues])
         new, merged = merge_unresolved(f, lam, res.residues,
                                        [mpc(r[shape_idx]) for r in res.residues],
-                                       second_peak=second)
+                                       second_peak=second, participation=part)
         if not merged:
             break
         merged_all += merged
@@ -505,7 +516,8 @@ def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, dims=No
         lam = _refine_eliminate(f, Y, quantity, cand[keep], n_modes=nm, shape_idx=shape_idx)
     lam = _deflate(f, Y, quantity, lam, n_modes=nm, shape_idx=shape_idx, band=band,
                    dims=dims, refs=refs)
-    lam, merged = _merge_split(f, Y, quantity, lam, n_modes=nm, shape_idx=shape_idx, dims=dims)
+    lam, merged = _merge_split(f, Y, quantity, lam, n_modes=nm, shape_idx=shape_idx, dims=dims,
+                               refs=refs)
     fr = np.abs(lam) / (2 * math.pi)
     z = _zeta_true(lam, quantity)
     ok = (fr >= band[0]) & (fr <= band[1]) & (z > 0) & (z <= MAX_DAMPING)

@@ -19,8 +19,8 @@ from modaltool.model.modal import channel_weights, mac
 
 __all__ = ["reference_figures", "MIN_PARTICIPATION"]
 
-#: a reference whose participation is below this fraction of the largest sees the mode too
-#: weakly for its shape to be compared with the others'
+#: a reference whose column of residues is below this fraction of the largest sees the mode
+#: too weakly for its shape to be compared with the others'
 MIN_PARTICIPATION = 0.25
 
 
@@ -42,8 +42,8 @@ def reference_figures(pole: complex, residues: np.ndarray, outputs, inputs, refs
     dict
         ``participation`` (reference name → real participation, the largest 1, phase of the
         largest removed), ``reference_mac`` (the lowest MAC between the shapes seen from the
-        references that participate at least :data:`MIN_PARTICIPATION`; absent with fewer
-        than two of them) and ``modal_mass_per_reference_kg`` (name → kg at that reference's
+        references whose residues reach :data:`MIN_PARTICIPATION` of the largest reference's;
+        absent with fewer than two of them) and ``modal_mass_per_reference_kg`` (name → kg at that reference's
         driving point, None where it has none or its residue has the wrong sign), and
         ``modal_mass_at``: the reference with the smallest of them, where the mode moves most
         and its shape is scaled (the mode's ``modal_mass_kg``).
@@ -76,7 +76,8 @@ def reference_figures(pole: complex, residues: np.ndarray, outputs, inputs, refs
     names = [c.name for c in ref_chans]
     out: dict = {"participation": {n: float(f"{x.real:.4g}") for n, x in zip(names, v,
                                                                               strict=True)}}
-    strong = [k for k in range(len(cols)) if abs(v[k]) >= MIN_PARTICIPATION]
+    norms = np.linalg.norm(Rr, axis=0)
+    strong = [k for k in range(len(cols)) if norms[k] >= MIN_PARTICIPATION * norms.max()]
     if len(strong) >= 2:
         low = min(mac(Rr[:, a], Rr[:, b]) for i, a in enumerate(strong) for b in strong[i + 1:])
         out["reference_mac"] = float(f"{low:.4g}")
