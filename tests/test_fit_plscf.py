@@ -363,6 +363,9 @@ class TestTwoDirectionHammerTest:
                                                     rel=0.02)
         assert rep.modes[1].extra["modal_mass_at"] == "tcp:+X"
         assert rep.modes[2].extra["modal_mass_at"] == "tcp:+Y"
+        import re
+
+        assert re.search(r"11\.1\d* \(tcp:\+Y\)", res.output)  # the table says where
         # one common denominator over the same FRFs returns the pair as one mode
         res = CliRunner().invoke(main, ["fit", str(xy["merged"]), "--references", "none",
                                         "--json"])

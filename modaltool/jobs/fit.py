@@ -117,12 +117,18 @@ def mode_rows(model) -> tuple:
         if m.damping_std is not None and math.isfinite(m.damping_std):
             z += f" ± {100 * m.damping_std:.2g}"
         mass = "-" if m.modal_mass_kg is None else f"{m.modal_mass_kg:.4g}"
+        at = (m.extra or {}).get("modal_mass_at")
+        if at and m.modal_mass_kg is not None:  # several references: the one it is scaled at
+            mass += f" ({at})"
         d = shape_direction(model, m)
         rows.append([str(i), f, z, mass, "-" if m.mpc is None else f"{m.mpc:.3f}", _dir_text(d)])
         js.append({"frequency_hz": m.frequency_hz, "damping_ratio": m.damping_ratio,
                    "frequency_std_hz": m.frequency_std_hz, "damping_std": m.damping_std,
                    "damping_ratio_raw": m.damping_ratio_raw, "modal_mass_kg": m.modal_mass_kg,
                    "mpc": m.mpc, "fit_error": m.fit_error,
+                   **{k: (m.extra or {})[k] for k in ("modal_mass_at", "participation",
+                                                       "reference_mac", "repeated_root")
+                      if k in (m.extra or {})},
                    "direction": None if d is None else [round(x, 6) for x in d],
                    "direction_label": None if d is None else direction_label(
                        tuple(float(np.sign(x)) if abs(x) == max(map(abs, d)) else 0.0
