@@ -33,7 +33,7 @@ import numpy as np
 from modaltool.errors import DataQualityWarning, FitError, InputError
 from modaltool.model.modal import ModalModel, Mode, modal_from_pole, mpc, scale_mode
 from modaltool.fitting.lscf import lscf
-from modaltool.fitting.mimo import reference_figures
+from modaltool.fitting.mimo import participation, reference_figures, split_repeated
 from modaltool.fitting.plscf import plscf
 from modaltool.fitting.references import choose_references, matrix_orders
 from modaltool.fitting.band import choose_band, fit_band, has_coherence
@@ -454,14 +454,6 @@ NEAR_TOL = 0.05
 NEAR_LINES = 3
 
 
-def _participation(residues, dims, refs) -> np.ndarray:
-    """A pole's participation over the references: the leading singular vector, on the
-    references' side, of its residues as an (n_out, n_in) matrix."""
-    R = np.asarray(residues).reshape(dims)
-    R = (R.T if refs.side == "outputs" else R)[:, list(refs.index)]
-    return np.linalg.svd(R, full_matrices=False)[2][0].conj()
-
-
 def _merge_split(f, Y, quantity, lam, *, n_modes, shape_idx, dims=None, rounds=3, refs=None):
     """Poles a fraction of a line apart that model one narrow peak (leakage, or a roving
     test's scatter), or two poles within one peak with one shape → one pole (unless ``dims``,
@@ -480,7 +472,7 @@ def _merge_split(f, Y, quantity, lam, *, n_modes, shape_idx, dims=None, rounds=3
         res = lsfd(f, Y, lam, quantity)
         part = None
         if refs is not None and refs.n_ref > 1 and dims is not None:
-            part = np.array([_participation(r, dims, refs) for r in res.residues])
+            part = np.array([participation(r, dims, refs) for r in res.residues])
         new, merged = merge_unresolved(f, lam, res.residues,
                                        [mpc(r[shape_idx]) for r in res.residues],
                                        second_peak=second, participation=part)
@@ -784,7 +776,7 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
     modes, candidates, text = _judge(frf, acc, f, Y, sel, spec, lam, report, res, modes,
                                      shape_idx, asked=bool(near) or n_modes is not None)
     if refs.n_ref > 1:  # two modes at one pole: only several references can tell
-        modes, more = _split_repeated(f, acc.H[..., sel], acc, modes, use_dp, refs, clusters)
+        modes, more = split_repeated(f, acc.H[..., sel], acc, modes, use_dp, refs, clusters)
         text = "; ".join(t for t in (text, more) if t)
     if text:
         say(text)
@@ -868,11 +860,6 @@ def _judge(frf, acc, f, Y, sel, spec, lam, report, res, modes, shape_idx, *, ask
                          + " (see candidates: in the report; --near F reports one as a mode)")
 
 
-#: a mode's residue matrix whose second singular value is at least this fraction of the first,
-#: where the second CMIF curve peaks too, holds two modes at one frequency (a repeated root)
-RANK_TWO = 0.1
-
-
 def _unexplained_words(f, H, fitted, lam) -> str:
     """The warning for CMIF peaks the modes found do not explain (or "")."""
     missed = unexplained_peaks(f, H, fitted, np.abs(lam) / (2 * math.pi))
@@ -882,52 +869,6 @@ def _unexplained_words(f, H, fitted, lam) -> str:
     return (f"CMIF peak{'s' if len(missed) > 1 else ''} at {lst} Hz "
             f"{'are' if len(missed) > 1 else 'is'} not explained by the modes found; "
             f"try --near {lst}, or a --band around {'them' if len(missed) > 1 else 'it'}")
-
-
-def _split_repeated(f, H, acc, modes, use_dp, refs, clusters) -> tuple:
-    """Modes that are two at one frequency (a repeated root).
-
-    The poly-reference estimate gives a repeated root as two poles at one place with two
-    participation vectors, at most orders (its cluster's ``multiplicity`` 2); the two are one
-    pole to the LSFD (which cannot tell them apart), whose residue matrix then has rank two:
-    one mode has ``R = φ φ_refᵀ/(2jω_d)``, two add two such terms. When the estimate said so,
-    ``σ₂/σ₁ ≥`` :data:`RANK_TWO` and the second CMIF curve peaks within the mode's
-    half-power band (:func:`.checks.second_cmif_peak`: two references see two modes there),
-    the mode becomes two with the same pole, ``σ_k u_k v_kᴴ`` each scaled
-    as a mode of its own (an orthogonal basis of the pair's shapes: for a repeated root of a
-    symmetric structure any such basis is one of its sets of mode shapes). Returns the modes
-    and the warning to give (or "")."""
-    out, split = [], []
-    for m in modes:
-        R = np.asarray(m.residues, complex)
-        U, sv, Vh = np.linalg.svd(R)
-        half = max(m.damping_ratio, 0.002) * m.frequency_hz
-        if (sv.size < 2 or sv[0] == 0 or sv[1] < RANK_TWO * sv[0]
-                or not second_cmif_peak(f, H, m.frequency_hz - half, m.frequency_hz + half)):
-            out.append(m)
-            continue
-        if not any(c.multiplicity > 1 and abs(c.pole - m.pole) <= 2 * half * 2 * math.pi
-                   for c in clusters):
-            out.append(m)
-            continue
-        split.append((m.frequency_hz, float(sv[1] / sv[0])))
-        for k in range(2):
-            Rk = sv[k] * np.outer(U[:, k], Vh[k])
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", DataQualityWarning)
-                shape, mass, _ = scale_mode(m.pole, Rk, acc.outputs, acc.inputs,
-                                            driving_point=use_dp)
-            extra = {**(m.extra or {}), "repeated_root": True,
-                     "singular_value_ratio": float(f"{sv[1] / sv[0]:.4g}"),
-                     **reference_figures(m.pole, Rk, acc.outputs, acc.inputs, refs)}
-            out.append(m.with_(residues=Rk, shape=shape, modal_mass_kg=mass, mpc=mpc(shape),
-                               extra=extra))
-    if not split:
-        return modes, ""
-    lst = "; ".join(f"{fr:.5g} Hz (σ₂/σ₁ {r:.2g})" for fr, r in split)
-    return out, ("two modes at one frequency (a repeated root) at " + lst + ": the residue "
-                 "matrix has rank two and the second CMIF curve peaks there, so each is "
-                 "reported as two modes with the same pole (their shapes span the pair's)")
 
 
 def _pole_rows(method, acc, sel, Y, references, orders):

@@ -12,12 +12,16 @@ spoil it); and each reference with a driving point gives the effective modal mas
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
-from modaltool.model.modal import channel_weights, mac
+from modaltool.errors import DataQualityWarning
+from modaltool.fitting.checks import second_cmif_peak
+from modaltool.model.modal import channel_weights, mac, mpc, scale_mode
 
-__all__ = ["reference_figures", "MIN_PARTICIPATION"]
+__all__ = ["reference_figures", "participation", "split_repeated", "MIN_PARTICIPATION",
+           "RANK_TWO"]
 
 #: a reference whose column of residues is below this fraction of the largest sees the mode
 #: too weakly for its shape to be compared with the others'
@@ -97,3 +101,96 @@ def reference_figures(pole: complex, residues: np.ndarray, outputs, inputs, refs
     if known:  # the reference the mode's shape is scaled at (model.modal.scale_mode)
         out["modal_mass_at"] = min(known, key=known.get)
     return out
+
+
+def participation(residues, dims, refs) -> np.ndarray:
+    """A pole's participation over the references: the leading singular vector, on the
+    references' side, of its residues as an (n_out, n_in) matrix.
+
+    Parameters
+    ----------
+    residues : ndarray, complex, shape (n_out·n_in,)
+        The pole's residues, output-major.
+    dims : (int, int)
+        ``(n_out, n_in)``.
+    refs : References
+
+    Returns
+    -------
+    ndarray, complex, shape (n_ref,)
+        Unit norm.
+    """
+    R = np.asarray(residues).reshape(dims)
+    R = (R.T if refs.side == "outputs" else R)[:, list(refs.index)]
+    return np.linalg.svd(R, full_matrices=False)[2][0].conj()
+
+
+#: a mode's residue matrix whose second singular value is at least this fraction of the first,
+#: where the second CMIF curve peaks too, holds two modes at one frequency (a repeated root)
+RANK_TWO = 0.1
+
+
+def split_repeated(f, H, acc, modes, use_dp, refs, clusters) -> tuple:
+    """Modes that are two at one frequency (a repeated root).
+
+    The poly-reference estimate gives a repeated root as two poles at one place with two
+    participation vectors, at most orders (its cluster's ``multiplicity`` 2); the two are one
+    pole to the LSFD (which cannot tell them apart), whose residue matrix then has rank two:
+    one mode has ``R = φ φ_refᵀ/(2jω_d)``, two add two such terms. When the estimate said so,
+    ``σ₂/σ₁ ≥`` :data:`RANK_TWO` and the second CMIF curve peaks within the mode's
+    half-power band (:func:`.checks.second_cmif_peak`: two references see two modes there),
+    the mode becomes two with the same pole, ``σ_k u_k v_kᴴ`` each scaled
+    as a mode of its own (an orthogonal basis of the pair's shapes: for a repeated root of a
+    symmetric structure any such basis is one of its sets of mode shapes).
+
+    Parameters
+    ----------
+    f : ndarray, shape (n_f,)
+        Lines of the band, Hz.
+    H : ndarray, complex, shape (n_out, n_in, n_f)
+        The FRFs there (for the second CMIF curve).
+    acc : FRFSet
+        The set (its channels scale the modes).
+    modes : sequence of Mode
+    use_dp : bool
+        Whether the driving point may scale them (:func:`~modaltool.model.modal.scale_mode`).
+    refs : References
+    clusters : sequence of Cluster
+        The stabilisation clusters (their ``multiplicity``).
+
+    Returns
+    -------
+    (list of Mode, str)
+        The modes, and the warning to give (or "").
+    """
+    out, split = [], []
+    for m in modes:
+        R = np.asarray(m.residues, complex)
+        U, sv, Vh = np.linalg.svd(R)
+        half = max(m.damping_ratio, 0.002) * m.frequency_hz
+        if (sv.size < 2 or sv[0] == 0 or sv[1] < RANK_TWO * sv[0]
+                or not second_cmif_peak(f, H, m.frequency_hz - half, m.frequency_hz + half)):
+            out.append(m)
+            continue
+        if not any(c.multiplicity > 1 and abs(c.pole - m.pole) <= 2 * half * 2 * math.pi
+                   for c in clusters):
+            out.append(m)
+            continue
+        split.append((m.frequency_hz, float(sv[1] / sv[0])))
+        for k in range(2):
+            Rk = sv[k] * np.outer(U[:, k], Vh[k])
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DataQualityWarning)
+                shape, mass, _ = scale_mode(m.pole, Rk, acc.outputs, acc.inputs,
+                                            driving_point=use_dp)
+            extra = {**(m.extra or {}), "repeated_root": True,
+                     "singular_value_ratio": float(f"{sv[1] / sv[0]:.4g}"),
+                     **reference_figures(m.pole, Rk, acc.outputs, acc.inputs, refs)}
+            out.append(m.with_(residues=Rk, shape=shape, modal_mass_kg=mass, mpc=mpc(shape),
+                               extra=extra))
+    if not split:
+        return modes, ""
+    lst = "; ".join(f"{fr:.5g} Hz (σ₂/σ₁ {r:.2g})" for fr, r in split)
+    return out, ("two modes at one frequency (a repeated root) at " + lst + ": the residue "
+                 "matrix has rank two and the second CMIF curve peaks there, so each is "
+                 "reported as two modes with the same pole (their shapes span the pair's)")
