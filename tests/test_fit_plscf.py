@@ -373,3 +373,11 @@ class TestTwoDirectionHammerTest:
         import json
 
         assert json.loads(res.output)["n_modes"] == 3
+        # the HTML record shows the references: participation, masses, consistency
+        html = tmp_path / "xy.html"
+        res = CliRunner().invoke(main, ["record", str(out), "--data", str(xy["merged"]), "-o",
+                                        str(html)])
+        assert res.exit_code == 0, res.output
+        text = html.read_text()
+        assert "References (2: the inputs, auto)" in text
+        assert "participation tcp:+Y" in text and "modal mass at tcp:+X kg" in text

@@ -188,6 +188,36 @@ def _mode_rows(model):
     return header, rows
 
 
+def _references_section(model) -> str:
+    """With several references (the poly-reference fit): each mode's participation over them,
+    the MAC between the shapes they see and the modal mass at each one's driving point; ''
+    with one reference."""
+    refs = ((model.meta or {}).get("fit") or {}).get("references") or {}
+    names = refs.get("names") or []
+    if refs.get("side", "none") == "none" or len(names) < 2:
+        return ""
+    rows = []
+    for i, m in enumerate(model.modes, 1):
+        x = m.extra or {}
+        part = x.get("participation") or {}
+        mass = x.get("modal_mass_per_reference_kg") or {}
+        rows.append([_e(i), _num(m.frequency_hz, "{:.4f}")]
+                    + [_num(part.get(n), "{:+.3f}") for n in names]
+                    + [_num(mass.get(n)) for n in names]
+                    + [_num(x.get("reference_mac"), "{:.3f}"),
+                       _e("repeated root" if x.get("repeated_root") else "")])
+    header = (["#", "f Hz"] + [f"participation {n}" for n in names]
+              + [f"modal mass at {n} kg" for n in names] + ["reference MAC", ""])
+    side = "fixed sensors, by reciprocity" if refs["side"] == "outputs" else "inputs"
+    return (f"<h2>References ({len(names)}: the {side}, {_e(refs.get('chosen', 'auto'))})</h2>"
+            + _table(header, rows, num_cols=tuple(range(1, 2 + 2 * len(names) + 1)))
+            + "<p class='muted'>The poly-reference fit gives each mode a participation over "
+              "the references (the largest 1); the reference MAC compares the shapes the "
+              "references that see the mode give (near 1: one structure, well labelled); each "
+              "mode's modal mass is the smallest of its masses at the references' driving "
+              "points (docs/fitting.md, several references).</p>")
+
+
 def _candidates_section(model) -> str:
     """The doubtful poles the fit listed as candidates, not modes, with their reasons; ''
     when there are none."""
@@ -423,6 +453,7 @@ def record_html(report, *, data=None, shapers=(), vtol: float = 0.05, tmd_mass_k
                 + "<p class='muted'>σ: leave-one-hit-out (jackknife) standard deviations; "
                   "ζ raw: before the exponential-window correction; modal mass at the driving "
                   "point (unit-modal-mass shapes).</p>")
+    body.append(_references_section(model))
     body.append(_candidates_section(model))
     figs = _data_figures(model, report, cap, frf, opts)
     # ---- designs
