@@ -373,7 +373,18 @@ class TestTwoDirectionHammerTest:
         import json
 
         assert json.loads(res.output)["n_modes"] == 3
-        # the HTML record shows the references: participation, masses, consistency
+
+    @pytest.mark.slow
+    def test_record_shows_the_references(self, tmp_path):
+        from click.testing import CliRunner
+
+        from two_direction import make_two_direction_set
+
+        from modaltool.cli import main
+
+        xy = make_two_direction_set(tmp_path)
+        out = tmp_path / "xy.report.yaml"
+        assert CliRunner().invoke(main, ["fit", str(xy["merged"]), "-o", str(out)]).exit_code == 0
         html = tmp_path / "xy.html"
         res = CliRunner().invoke(main, ["record", str(out), "--data", str(xy["merged"]), "-o",
                                         str(html)])
