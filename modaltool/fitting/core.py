@@ -695,7 +695,8 @@ def _mode_fit_errors(f, Y, fitted, lam, names):
 
 
 def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = None,
-              near=None, max_order: int | None = None, references=None) -> ModalModel:
+              near=None, max_order: int | None = None, references=None,
+              scaled: bool = True) -> ModalModel:
     """Modes of an FRF set, automatically.
 
     Parameters
@@ -719,6 +720,10 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
         by default the inputs, or by reciprocity the fixed sensors of a roving-hammer set
         (the smaller side, with at least two of each); ``"inputs"``, ``"outputs"``,
         ``"none"`` (one common denominator) or channel names.
+    scaled : bool
+        False for spectra that carry no force (the half-spectra of an output-only record,
+        :func:`~modaltool.fitting.oma.fit_output_only`): shapes unscaled, modal masses null,
+        no driving point looked for.
 
     Returns
     -------
@@ -769,7 +774,7 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
     res = lsfd(f, Y, lam, spec)
     tau = window_tau(frf.processing)
 
-    use_dp, text = _driving_point_ok(acc, lam, report, res)
+    use_dp, text = _driving_point_ok(acc, lam, report, res) if scaled else (False, "")
     if text:
         say(text)
     modes, limited = _modes_of(acc, f, Y, spec, tau, lam, report, res, clusters, use_dp, refs)
@@ -988,7 +993,8 @@ def _modes_of(acc, f, Y, spec, tau, lam, report, res, clusters, use_dp, refs):
         if not math.isnan(complexity):
             extra["driving_point_complexity"] = float(f"{complexity:.4g}")
         if refs.n_ref > 1:
-            extra.update(reference_figures(p_true, R, acc.outputs, acc.inputs, refs))
+            extra.update(reference_figures(p_true, R, acc.outputs, acc.inputs, refs,
+                                           masses=use_dp))
         if narrow[r]:
             extra["resolution_limited"] = True
             limited.append(fn)

@@ -28,7 +28,8 @@ __all__ = ["reference_figures", "participation", "split_repeated", "MIN_PARTICIP
 MIN_PARTICIPATION = 0.25
 
 
-def reference_figures(pole: complex, residues: np.ndarray, outputs, inputs, refs) -> dict:
+def reference_figures(pole: complex, residues: np.ndarray, outputs, inputs, refs, *,
+                      masses: bool = True) -> dict:
     """Participation, consistency between references and modal mass at each driving point.
 
     Parameters
@@ -40,6 +41,8 @@ def reference_figures(pole: complex, residues: np.ndarray, outputs, inputs, refs
     outputs, inputs : sequence of Channel
     refs : References
         The references of the fit (:mod:`.references`); ``side`` "inputs" or "outputs".
+    masses : bool
+        False when the residues carry no force scale (output-only spectra): no masses.
 
     Returns
     -------
@@ -85,9 +88,11 @@ def reference_figures(pole: complex, residues: np.ndarray, outputs, inputs, refs
     if len(strong) >= 2:
         low = min(mac(Rr[:, a], Rr[:, b]) for i, a in enumerate(strong) for b in strong[i + 1:])
         out["reference_mac"] = float(f"{low:.4g}")
+    if not masses:
+        return out
     wd = float(pole.imag)
     R1 = sv[0] * np.outer(U[:, 0], Vh[0])
-    masses = {}
+    per_ref: dict = {}
     for k, ch in enumerate(ref_chans):
         w = channel_weights(dofs, ch.point, ch.direction)
         m = None
@@ -95,9 +100,9 @@ def reference_figures(pole: complex, residues: np.ndarray, outputs, inputs, refs
             phi2 = 2j * wd * complex(w @ R1[:, k])
             if phi2.real > 0 and math.isfinite(phi2.real):
                 m = float(f"{1.0 / phi2.real:.5g}")
-        masses[ch.name] = m
-    out["modal_mass_per_reference_kg"] = masses
-    known = {n: m for n, m in masses.items() if m is not None}
+        per_ref[ch.name] = m
+    out["modal_mass_per_reference_kg"] = per_ref
+    known = {n: m for n, m in per_ref.items() if m is not None}
     if known:  # the reference the mode's shape is scaled at (model.modal.scale_mode)
         out["modal_mass_at"] = min(known, key=known.get)
     return out
@@ -185,7 +190,8 @@ def split_repeated(f, H, acc, modes, use_dp, refs, clusters) -> tuple:
                                             driving_point=use_dp)
             extra = {**(m.extra or {}), "repeated_root": True,
                      "singular_value_ratio": float(f"{sv[1] / sv[0]:.4g}"),
-                     **reference_figures(m.pole, Rk, acc.outputs, acc.inputs, refs)}
+                     **reference_figures(m.pole, Rk, acc.outputs, acc.inputs, refs,
+                                         masses=use_dp)}
             out.append(m.with_(residues=Rk, shape=shape, modal_mass_kg=mass, mpc=mpc(shape),
                                extra=extra))
     if not split:

@@ -1,0 +1,174 @@
+"""Output-only spectra: the output correlations of a record and their positive half-spectra.
+
+A structure driven by forces no one measured (an arm running its program, a building in the
+wind) has, for broadband forces, output correlations that are sums of decaying modal terms,
+
+``R_k = E[y(t + kΔt) y_ref(t)ᵀ] = Σ_r v_r g_rᵀ e^{λ_r kΔt} + conj.``  (k ≥ 0),
+
+the free response of the structure (James, Carne & Lauffer 1995). Their one-sided Fourier
+transform, the **positive half-spectrum** ``S⁺(ω) = Δt [R_0/2 + Σ_{k≥1} R_k e^{−jωkΔt}]``, is
+then ``Σ_r v_r g_rᵀ/(jω − λ_r) + conj.``: the form of a receptance FRF, so the poly-reference
+pLSCF, the stabilisation diagram and the LSFD of the FRF path apply to it unchanged (Peeters &
+Van der Auweraer 2005, operational PolyMAX), with the reference channels in the place of the
+inputs. The shapes ``v_r`` are unscaled: without a measured force there is no modal mass.
+
+The correlations are estimated from segments of the record (bounded memory for long records),
+each zero-padded to twice its length so that the FFT gives linear, not circular, products, and
+divided by the number of products at each lag (unbiased). Before the transform the lags are
+weighted by an exponential window ``e^{−kΔt/τ}`` that falls to 1 % at the last lag: it ends the
+correlations smoothly (no leakage) and adds exactly ``1/τ`` to every pole's decay, which the fit
+removes (the same correction as a hammer test's exponential window).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from modaltool.errors import InputError
+
+__all__ = ["output_correlations", "half_spectra", "HalfSpectra", "WINDOW_END"]
+
+#: the exponential lag window falls to this at the last lag
+WINDOW_END = 0.01
+
+
+def output_correlations(y, max_lag: int, *, refs=None, segment: int | None = None) -> tuple:
+    """Unbiased output correlations ``R_k[ch, ref] = mean_t y_ch(t + k) y_ref(t)``.
+
+    Parameters
+    ----------
+    y : array_like, shape (n_ch, n)
+        Responses (any unit).
+    max_lag : int
+        Highest lag, samples (≥ 1).
+    refs : sequence of int, optional
+        Reference channels (default all).
+    segment : int, optional
+        Samples per segment (default ``max(8·max_lag, 2¹⁶)``, at most the record): each is
+        zero-padded to twice its length, so products never wrap; lags that cross a segment's
+        end are the only ones lost.
+
+    Returns
+    -------
+    (ndarray, int)
+        ``R`` of shape (max_lag + 1, n_ch, n_ref), and the number of segments averaged.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> e = rng.standard_normal(200_000)
+    >>> y = np.vstack([e, np.roll(e, 3)])          # channel 1 is channel 0, 3 samples later
+    >>> R, n = output_correlations(y, 5, refs=[0])
+    >>> int(np.argmax(R[:, 1, 0])), round(float(R[3, 1, 0]), 2)
+    (3, 1.0)
+    """
+    y = np.asarray(y, float)
+    if y.ndim != 2 or y.shape[0] < 1:
+        raise InputError(f"responses must be (n_ch, n), got shape {y.shape}")
+    n_ch, n = y.shape
+    max_lag = int(max_lag)
+    if max_lag < 1:
+        raise InputError(f"the highest lag must be at least 1 sample, got {max_lag}")
+    refs = list(range(n_ch)) if refs is None else [int(r) for r in refs]
+    if not refs or min(refs) < 0 or max(refs) >= n_ch:
+        raise InputError(f"reference channels {refs} are not among the {n_ch} channels")
+    seg = int(segment or max(8 * max_lag, 1 << 16))
+    seg = min(seg, n)
+    if seg < 2 * max_lag:
+        raise InputError(f"the record ({n} samples) is too short for correlations to lag "
+                         f"{max_lag}", hint="record longer, or ask for fewer lines")
+    nfft = 1 << int(math.ceil(math.log2(2 * seg)))
+    acc = np.zeros((max_lag + 1, n_ch, len(refs)))
+    count = np.zeros(max_lag + 1)
+    n_seg = 0
+    for s0 in range(0, n - seg + 1, seg):
+        Y = np.fft.rfft(y[:, s0:s0 + seg], nfft, axis=1)
+        P = Y[:, None, :] * np.conj(Y[refs])[None, :, :]
+        r = np.fft.irfft(P, nfft, axis=2)[..., :max_lag + 1]
+        acc += r.transpose(2, 0, 1)
+        count += seg - np.arange(max_lag + 1)
+        n_seg += 1
+    return acc / count[:, None, None], n_seg
+
+
+class HalfSpectra:
+    """Positive half-spectra of a record and how they were made.
+
+    Attributes
+    ----------
+    frequency : ndarray, shape (n_f,)
+        Lines, Hz (DC dropped).
+    S : ndarray, complex, shape (n_ch, n_ref, n_f)
+        ``S⁺`` of the windowed correlations, (unit of y)²·s.
+    tau_s : float
+        The exponential lag window's time constant, s (its ``1/τ`` is in every pole).
+    max_lag : int
+    n_segments : int
+    refs : list of int
+    """
+
+    __slots__ = ("frequency", "S", "tau_s", "max_lag", "n_segments", "refs")
+
+    def __init__(self, frequency, S, tau_s, max_lag, n_segments, refs):
+        self.frequency, self.S, self.tau_s = frequency, S, tau_s
+        self.max_lag, self.n_segments, self.refs = max_lag, n_segments, refs
+
+
+def half_spectra(y, fs: float, *, refs=None, n_lines: int = 2048,
+                 segment: int | None = None) -> HalfSpectra:
+    """Positive half-spectra ``S⁺(ω)`` of responses, with the exponential lag window.
+
+    Parameters
+    ----------
+    y : array_like, shape (n_ch, n)
+        Responses.
+    fs : float
+        Sample rate, Hz.
+    refs : sequence of int, optional
+        Reference channels (default all).
+    n_lines : int
+        Lines from fs/(2·n_lines) to fs/2: the correlations run to ``2·n_lines`` lags (a
+        line spacing of ``fs/(2·n_lines)`` Hz resolves modes whose half-power bandwidth spans
+        a few lines after the window's added damping).
+    segment : int, optional
+        As :func:`output_correlations`.
+
+    Returns
+    -------
+    HalfSpectra
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(1)
+    >>> fs, f0, z = 100.0, 10.0, 0.02                      # one mode, white force
+    >>> wn = 2 * np.pi * f0; wd = wn * np.sqrt(1 - z * z); dt = 1 / fs
+    >>> a1, a2 = 2 * np.exp(-z * wn * dt) * np.cos(wd * dt), -np.exp(-2 * z * wn * dt)
+    >>> from scipy.signal import lfilter
+    >>> x = lfilter([1.0], [1.0, -a1, -a2], rng.standard_normal(400_000))
+    >>> h = half_spectra(x[None, :], fs, n_lines=256)
+    >>> f = h.frequency[np.argmax(np.abs(h.S[0, 0]))]
+    >>> bool(abs(f - f0) < 0.2)
+    True
+    """
+    fs = float(fs)
+    if not (math.isfinite(fs) and fs > 0):
+        raise InputError(f"sample rate must be positive, got {fs!r}")
+    n_lines = int(n_lines)
+    if n_lines < 16:
+        raise InputError(f"ask for at least 16 lines, got {n_lines}")
+    max_lag = 2 * n_lines
+    R, n_seg = output_correlations(y, max_lag, refs=refs, segment=segment)
+    k = np.arange(max_lag + 1)
+    tau = max_lag / (fs * math.log(1.0 / WINDOW_END))
+    w = np.exp(-k / (fs * tau))
+    w[0] = 0.5  # the one-sided transform's trapezoid: R_0 counts once in S⁺ + S⁺*
+    Rw = R * w[:, None, None]
+    nfft = max_lag  # lines k·fs/nfft, k = 1 … n_lines (the last lag, weighted 1 %, left out)
+    S = np.fft.rfft(Rw[:nfft], nfft, axis=0)[1:] / fs
+    freq = np.arange(1, S.shape[0] + 1) * fs / nfft
+    ref_list = list(range(R.shape[2])) if refs is None else [int(r) for r in refs]
+    return HalfSpectra(freq, np.ascontiguousarray(S.transpose(1, 2, 0)), tau, max_lag, n_seg,
+                       ref_list)
