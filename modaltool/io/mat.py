@@ -429,8 +429,8 @@ def read_frf(path, unit_options=None):
         freq = np.asarray(freq, dtype=float).reshape(-1)
         keep = freq > 0  # the DC line carries no FRF
         _, n_avg = _get(vars_, "n_averages")
-        return FRFSet(freq[keep], H[..., keep] * factor,
-                      None if coh is None else coh[..., keep],
+        H_kept = H[..., keep] * factor
+        return FRFSet(freq[keep], H_kept, np.ones(H_kept.shape) if coh is None else coh[..., keep],
                       tuple(Channel.from_name(n, out_q) for n in outs),
                       tuple(Channel.from_name(n, "force") for n in ins), quantity=quantity,
                       estimator=_opt_text(vars_, "estimator") or "unknown",

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import replace
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -17,6 +17,9 @@ from modaltool.errors import DataQualityWarning, HitRejectedWarning, InputError,
 from modaltool.units import FRF_FORMS
 from modaltool.measure.plausible import hammer_note
 from modaltool.registry import ESTIMATORS as _ESTIMATORS
+
+if TYPE_CHECKING:
+    from modaltool.model.capture import CaptureLike
 
 __all__ = ["FRFSet", "ESTIMATORS", "estimate_frf", "spectra_to_frf", "excited_band", "antialias_rolloff",
            "merge_inputs", "HitPlan", "SpectraSums", "plan_hits", "sum_spectra", "frf_steps",
@@ -177,7 +180,7 @@ class HitPlan(NamedTuple):
     """What :func:`estimate_frf` decided before its spectra: the segmented capture, the hit QA,
     the hits kept and rejected, the trigger sample, the hit blocks and the exponential τ."""
 
-    seg: object
+    seg: CaptureLike
     qa: list
     kept: list
     rejected: list
@@ -556,7 +559,7 @@ def frf_from_sums(plan: HitPlan, sums: SpectraSums, steps, *, estimator: str,
     band = excited_band(freq, Gff)
     if warn:
         _warn_low_coherence(seg, freq, coh, band)
-    meta = {"hits_used": list(plan.kept), "hits_rejected": plan.rejected,
+    meta: dict[str, Any] = {"hits_used": list(plan.kept), "hits_rejected": plan.rejected,
             "hit_qa": [q.as_dict() for q in plan.qa], "excited_band_hz": [band[0], band[1]],
             "source": plan.source}
     rolloff = antialias_rolloff(freq, Gff, _response_power(sums, k, Gff), seg.fs)

@@ -151,6 +151,7 @@ def leave_out_frf(parted: PartedFRF, left_out, *, f_max: float | None = None) ->
         return estimate_frf(plan.seg, estimator=parted.estimator,
                             force_window=parted.force_window, exp_window=exp_window,
                             use_hits=subset)
+    assert t.Gxx is not None  # the total always sums the response autospectra
     sums = SpectraSums(t.Gff[:n_p] - p.Gff[drop].sum(axis=0),
                        None if p.Gxx is None else t.Gxx[:, :n_p] - p.Gxx[drop].sum(axis=0),
                        t.Gfx[:, :n_p] - p.Gfx[drop].sum(axis=0))
@@ -161,7 +162,7 @@ def leave_out_frf(parted: PartedFRF, left_out, *, f_max: float | None = None) ->
                       exp_window=exp_window, keep_all=False, threshold=seg_step["threshold_n"],
                       holdoff_s=seg_step["holdoff_s"])
     return FRFSet(frequency=freq, H=H[:, None, :],
-                  coherence=None if coh is None else coh[:, None, :],
+                  coherence=np.ones(H[:, None, :].shape) if coh is None else coh[:, None, :],
                   outputs=plan.seg.response_channels, inputs=(plan.seg.force_channel,),
                   quantity="accelerance", estimator=parted.estimator, n_averages=len(kept),
                   processing=steps, sample_rate=plan.seg.fs,

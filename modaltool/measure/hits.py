@@ -16,7 +16,7 @@ with a note.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, Union
 
 import numpy as np
 
@@ -27,6 +27,12 @@ from modaltool.measure.hit_stats import (PRE_SAMPLES, PULSE_LEVEL, block_stats, 
                                          pulse_edges)
 from modaltool.progress import each
 from modaltool.units import QUANTITIES
+
+if TYPE_CHECKING:
+    from modaltool.io.stream import SegmentedStream, StreamCapture
+
+#: what :func:`segment` takes: a capture in memory or streamed from disk, segmented or not
+AnyCapture = Union[Capture, "StreamCapture", "SegmentedStream"]
 
 __all__ = ["HitQA", "HitSurvey", "find_triggers", "segment", "check_hits", "survey_hits",
            "select_hits", "prepare_hits", "pulse_of", "PULSE_LEVEL", "PRE_SAMPLES",
@@ -140,11 +146,12 @@ def find_triggers(force, fs: float, *, threshold: float | None = None,
     if above[0]:
         rising = np.concatenate([[0], rising])
     hold = max(1, int(round(holdoff_s * fs)))
-    out, last = [], -hold - 1
+    out: list[int] = []
+    last = -hold - 1
     for i in rising:
         if i - last > hold:
             out.append(int(i))
-            last = i
+            last = int(i)
     return np.array(out, int)
 
 
@@ -158,8 +165,8 @@ def pulse_of(force, start: int = 0):
     return ip, i0, i1, peak
 
 
-def segment(capture: Capture, *, threshold: float | None = None, pretrigger_s: float | None = None,
-            frame_s: float | None = None, holdoff_s: float = 0.5) -> Capture:
+def segment(capture: AnyCapture, *, threshold: float | None = None, pretrigger_s: float | None = None,
+            frame_s: float | None = None, holdoff_s: float = 0.5) -> AnyCapture:
     """Cut a continuous record into hits by a level trigger on the force.
 
     Parameters
@@ -196,8 +203,7 @@ def segment(capture: Capture, *, threshold: float | None = None, pretrigger_s: f
     if capture.segmented or capture.n_hits > 1:
         return capture
     fs = capture.fs
-    streamed = isinstance(capture, StreamCapture)
-    if streamed:
+    if isinstance(capture, StreamCapture):
         trig = find_triggers_stream(capture, threshold=threshold, holdoff_s=holdoff_s)
         n = capture.n_samples
     else:
@@ -214,8 +220,9 @@ def segment(capture: Capture, *, threshold: float | None = None, pretrigger_s: f
     meta["pretrigger_s"] = pre / fs
     if dropped:
         meta["hits_dropped"] = dropped
-    if streamed:
+    if isinstance(capture, StreamCapture):
         return SegmentedStream(capture, rows, frame, meta)
+    assert isinstance(capture, Capture)  # a segmented stream was returned as it is, above
     f_hits, r_hits = _cut(force, capture.response[0], rows, frame)
     return capture._derived(force=f_hits, response=r_hits, meta=meta, segmented=True)
 

@@ -53,7 +53,7 @@ class SecondPulse(NamedTuple):
         The force there, in the pulses' polarity, N.
     """
 
-    index: int
+    index: int  # type: ignore[assignment]  # a field named like tuple.index (the field wins)
     value: float
 
 

@@ -68,9 +68,13 @@ def frf_noise(H, coherence, n_averages) -> np.ndarray:
 class CMIFPeaks(NamedTuple):
     """The peaks of the first CMIF curve and how many modes share each."""
 
-    index: np.ndarray         #: line of each peak
+    # fields named like the tuple methods index and count (the fields win, but typeshed's tuple
+    # types them as those methods): hence the two ignores
+    #: line of each peak
+    index: np.ndarray  # type: ignore[assignment]
     frequency_hz: np.ndarray  #: its frequency, Hz
-    count: np.ndarray         #: significant singular values there (modes sharing the peak)
+    #: significant singular values there (modes sharing the peak)
+    count: np.ndarray  # type: ignore[assignment]
 
 
 def cmif_peak_counts(frequency_hz, H, *, noise=None, shared_db: float = SHARED_PEAK_DB,
@@ -127,7 +131,7 @@ def cmif_peak_counts(frequency_hz, H, *, noise=None, shared_db: float = SHARED_P
     idx = peaks(L[0], prominence_db)
     nz = np.zeros(f.size) if noise is None else np.broadcast_to(np.asarray(noise, float), f.shape)
     own = [peaks(row, prominence_db) for row in L[1:]] if idx.size else []
-    counts = np.array([_significant(S, own, i, nz[i], shared_db) for i in idx], dtype=int)
+    counts = np.array([_significant(S, own, i, float(nz[i]), shared_db) for i in idx], dtype=int)
     return CMIFPeaks(idx, f[idx], counts)
 
 
@@ -286,7 +290,7 @@ def _nearest_higher(values: np.ndarray, idx: np.ndarray, edge: int) -> np.ndarra
     """For each peak (in scan order), the index of the nearest earlier peak strictly higher
     than it, or ``edge`` where there is none."""
     out = np.full(values.size, edge, dtype=int)
-    stack = []  # positions of a decreasing run of peak values
+    stack: list[int] = []  # positions of a decreasing run of peak values
     vals = values.tolist()
     for k, v in enumerate(vals):
         while stack and vals[stack[-1]] <= v:

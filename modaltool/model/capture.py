@@ -37,7 +37,7 @@ def readonly(a, dtype=None) -> np.ndarray:
     return out
 
 
-def parse_direction(direction) -> tuple[float, float, float]:
+def parse_direction(direction) -> tuple[float, ...]:
     """Unit 3-vector of an axis label (``"+X"``, ``"-Z"``, ``"y"``) or of three numbers.
 
     Raises
@@ -106,7 +106,7 @@ class Channel:
 
     name: str
     point: str
-    direction: tuple
+    direction: tuple | str
     quantity: str
     unit: str = ""
     sensitivity: str | None = None
@@ -143,6 +143,19 @@ class Channel:
         return direction_label(self.direction)
 
 
+class _Sampled(Protocol):
+    """What :class:`SampledRecord` reads of the record it is mixed into (for the type checker)."""
+
+    @property
+    def fs(self) -> float: ...
+
+    @property
+    def n_samples(self) -> int: ...
+
+    @property
+    def response_channels(self) -> tuple: ...
+
+
 class SampledRecord:
     """What a sampled record derives from its ``fs`` (Hz), ``n_samples`` and
     ``response_channels``: in memory (:class:`Capture`), read from disk
@@ -150,12 +163,12 @@ class SampledRecord:
     (:class:`modaltool.model.record.Record`)."""
 
     @property
-    def duration(self) -> float:
+    def duration(self: _Sampled) -> float:
         """Length of one hit's record (the whole record while it is continuous), s."""
         return self.n_samples / self.fs
 
     @property
-    def channel_names(self) -> tuple:
+    def channel_names(self: _Sampled) -> tuple:
         """Names of the response channels."""
         return tuple(c.name for c in self.response_channels)
 
@@ -388,10 +401,17 @@ class CaptureLike(Protocol):
     hit until it is segmented).
     """
 
-    fs: float
-    force_channel: Channel
-    response_channels: tuple
-    meta: Mapping
+    @property
+    def fs(self) -> float: ...
+
+    @property
+    def force_channel(self) -> Channel: ...
+
+    @property
+    def response_channels(self) -> tuple: ...
+
+    @property
+    def meta(self) -> Mapping: ...
 
     @property
     def n_hits(self) -> int: ...

@@ -971,7 +971,8 @@ def read_frf(path, allow_external: bool = False):
         if not isinstance(processing, list) or not isinstance(meta, dict):
             raise InputError("processing_json must hold a list and meta_json an object",
                              hint="repair or delete the attributes")
-        return FRFSet(freq, H, coh, outputs, inputs, quantity=quantity,
+        return FRFSet(freq, H, np.ones(np.shape(H)) if coh is None else coh, outputs, inputs,
+                      quantity=quantity,
                       estimator=_opt_text(f, "estimator") or "unknown", n_averages=n_avg,
                       processing=tuple(processing), sample_rate=fs, meta=meta,
                       multiple_coherence=mcoh, partial_coherence=pcoh)
