@@ -173,9 +173,9 @@ def _atomic_url(out):
 
     from modaltool.urls import filesystem
 
-    fd, tmp = tempfile.mkstemp(prefix="modaltool-", suffix=".tmp" + out.suffix)
+    fd, tmp_name = tempfile.mkstemp(prefix="modaltool-", suffix=".tmp" + out.suffix)
     os.close(fd)
-    tmp = Path(tmp)
+    tmp = Path(tmp_name)
     fs, target = filesystem(out)
     key = f"{target.rsplit('/', 1)[0]}/.{out.name}.{secrets.token_hex(4)}.tmp{out.suffix}" \
         if "/" in target else f".{out.name}.{secrets.token_hex(4)}.tmp{out.suffix}"
@@ -210,12 +210,14 @@ def _write_error(out: Path, exc: OSError) -> InputError:
     import errno
 
     why = exc.strerror or str(exc)
-    hint = {errno.EACCES: "check that the folder is writable",
-            errno.EPERM: "check that the folder is writable",
-            errno.ENOSPC: "free some disk space or write elsewhere",
-            errno.EDQUOT: "free some disk space or write elsewhere",
-            errno.EFBIG: "the file-size limit (ulimit -f) is too low for it",
-            errno.EROFS: "write to a writable file system"}.get(exc.errno, "check the folder")
+    hints: dict[int | None, str] = {
+        errno.EACCES: "check that the folder is writable",
+        errno.EPERM: "check that the folder is writable",
+        errno.ENOSPC: "free some disk space or write elsewhere",
+        errno.EDQUOT: "free some disk space or write elsewhere",
+        errno.EFBIG: "the file-size limit (ulimit -f) is too low for it",
+        errno.EROFS: "write to a writable file system"}
+    hint = hints.get(exc.errno, "check the folder")
     return InputError(f"cannot write: {why}", file=out, hint=f"{hint}; nothing was written")
 
 

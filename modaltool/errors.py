@@ -78,6 +78,7 @@ class InternalError(ModaltoolError, RuntimeError):
     """
 
     exit_status = 1
+    traceback: str  # set by wrap()
 
     @classmethod
     def wrap(cls, exc: BaseException, file=None) -> "InternalError":

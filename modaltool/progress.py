@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import sys
 import time
+from typing import IO
 
 __all__ = ["enabled", "each", "clear", "DELAY_S", "WIDTH"]
 
@@ -31,7 +32,7 @@ REDRAW_S = 0.1
 
 
 class _State:
-    stream = None  # where bars go, or None (off)
+    stream: IO[str] | None = None  # where bars go, or None (off)
     depth = 0  # steps running, nested
     shown = 0  # length of the line on screen (0: none)
 
@@ -79,9 +80,11 @@ def clear() -> None:
 
 
 def _write(text: str) -> None:
+    stream = _S.stream
+    assert stream is not None  # drawn only while a stream is set (the callers check)
     try:
-        _S.stream.write(text)
-        _S.stream.flush()
+        stream.write(text)
+        stream.flush()
     except (OSError, ValueError):  # the terminal went away: stop drawing
         _S.stream = None
 

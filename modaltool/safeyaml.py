@@ -69,7 +69,7 @@ def _scan(text: str, file, what: str, max_items: dict) -> None:
     fast = getattr(yaml, "CSafeLoader", None) or yaml.SafeLoader
     depth = aliases = 0
     key = None           # the top-level key whose value comes next
-    counting = None      # [key, count, limit] while inside a limited top-level sequence
+    counting: list | None = None  # [key, count, limit] while inside a limited top-level sequence
     expect_key = False
     for ev in yaml.parse(text, Loader=fast):
         if isinstance(ev, yaml.AliasEvent):

@@ -64,12 +64,17 @@ class URL(str):
     """A file named by a URL: the text of the URL, and what of ``pathlib.Path`` the readers and
     writers use."""
 
+    def _scheme(self) -> re.Match[str]:
+        m = _SCHEME.match(self)
+        assert m is not None  # a URL is made only of a text that is_url() accepts
+        return m
+
     @property
     def protocol(self) -> str:
-        return _SCHEME.match(self).group(1).lower()
+        return self._scheme().group(1).lower()
 
     def _split(self):
-        head = _SCHEME.match(self).group(0)
+        head = self._scheme().group(0)
         return head, self[len(head):]
 
     @property

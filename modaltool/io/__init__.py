@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Literal
+from typing import Any, Callable, Literal
 
 import numpy as np
 
@@ -219,7 +219,7 @@ def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
         raise InputError(f"{fmt.name} files hold no capture", file=path,
                          hint=_known("read_capture"))
     with reading(path, "the channel mapping"):
-        mapping = parse_channel_map(channel_map)
+        mapping: dict | None = parse_channel_map(channel_map)
     with reading(path, "the channel units"):
         table = ChannelUnits(units, sensitivities, gains, mapping)
     cap = None
@@ -230,7 +230,7 @@ def read_capture(path, *, force=None, response=None, fs=None, fs_attr=None,
                           force_column=force_column, allow_external=allow_external,
                           min_bytes=0 if stream else STREAM_BYTES, unit_options=table)
     if cap is None:
-        extra = {"allow_external": allow_external} if fmt.name == "hdf5" else {}
+        extra: dict[str, Any] = {"allow_external": allow_external} if fmt.name == "hdf5" else {}
         if fmt.name in FORMATS_WITH_UNITS:
             extra["unit_options"] = table
         if fmt.name in ("csv", "mat"):  # they map names before reading them as channels
@@ -288,7 +288,7 @@ def read_multi_capture(path, *, fs=None, fs_attr=None, allow_external: bool = Fa
     with reading(path, "the HDF5 capture"), _readable(path, fmt) as local:
         cap = _hdf5.read_multi_capture(local, fs=fs, fs_attr=fs_attr,
                                        allow_external=allow_external, unit_options=table)
-    if table.used:
+    if table.used and isinstance(cap.meta, dict):  # a dict since MultiInputCapture made it one
         cap.meta["units"] = table.meta(lambda k: k)
     return cap
 
@@ -309,6 +309,7 @@ def write_capture(capture: Capture, path, inputs=()) -> None:
     if isinstance(capture, MultiInputCapture) and fmt.name != "hdf5":
         raise InputError(f"a capture with several force channels is written as HDF5, not "
                          f"{fmt.name}", file=path, hint="write it to a .h5 file")
+    assert fmt.write_capture is not None  # _writer_format refused a format without it
     with atomic_output(path, inputs) as tmp:  # a failed write leaves the old file or nothing
         fmt.write_capture(capture, tmp)
 
@@ -339,7 +340,7 @@ def read_frf(path, allow_external: bool = False, *, units=None, channel_map=None
     fmt = detect_format(path)
     if fmt.read_frf is None:
         raise InputError(f"{fmt.name} files hold no FRFs", file=path, hint=_known("read_frf"))
-    extra = {"allow_external": allow_external} if fmt.name == "hdf5" else {}
+    extra: dict[str, Any] = {"allow_external": allow_external} if fmt.name == "hdf5" else {}
     if fmt.name == "mat":
         with reading(path, "the channel units"):
             extra["unit_options"] = ChannelUnits(units, channel_map=parse_channel_map(channel_map))
@@ -362,6 +363,7 @@ def write_frf(frfset, path, inputs=()) -> None:
     from modaltool.atomic import atomic_output
 
     fmt = _writer_format(path, "write_frf")
+    assert fmt.write_frf is not None  # _writer_format refused a format without it
     with atomic_output(path, inputs) as tmp:  # a failed write leaves the old file or nothing
         fmt.write_frf(frfset, tmp)
 

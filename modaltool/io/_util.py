@@ -6,6 +6,7 @@ import json
 import math
 import re
 import struct
+from typing import overload
 
 import numpy as np
 
@@ -96,6 +97,19 @@ def check_fs_option(fs) -> float | None:
     if fs is None:
         return None
     return parse_rate(fs, "fs")
+
+
+@overload
+def agree_rate(given: float | None, found: float, where: str, given_label: str = ...) -> float: ...
+
+
+@overload
+def agree_rate(given: float, found: float | None, where: str, given_label: str = ...) -> float: ...
+
+
+@overload
+def agree_rate(given: float | None, found: float | None, where: str,
+               given_label: str = ...) -> float | None: ...
 
 
 def agree_rate(given: float | None, found: float | None, where: str,

@@ -132,7 +132,10 @@ def _decode(raw: bytes, path) -> str:
 # --------------------------------------------------------------------------- comments, header
 def _comments(lines, path):
     """Parse the leading comment lines: (known dict, per-channel dict, meta dict, notes)."""
-    known, per_channel, meta, notes = {}, {}, {}, []
+    known: dict = {}
+    per_channel: dict = {}
+    meta: dict = {}
+    notes: list = []
     for number, line in lines:
         c = line.strip().lstrip("#").strip()
         if not c:
@@ -235,7 +238,8 @@ def _unit_rows(data_lines, cols, delim, path):
     with the units filled in, the sensitivity of each column (or None) and the data lines
     below those rows.
     """
-    units, sens = [c.unit for c in cols], [None] * len(cols)
+    units = [c.unit for c in cols]
+    sens: list[str | None] = [None] * len(cols)
     rows = 0
     while rows < 2:
         k = next((i for i, (_, line) in enumerate(data_lines) if line.strip()), None)

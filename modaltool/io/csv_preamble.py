@@ -63,6 +63,7 @@ import csv as _csv
 import math
 import re
 from dataclasses import dataclass, field
+from typing import NoReturn
 
 from modaltool.errors import InputError
 from modaltool.units import parse_unit
@@ -341,16 +342,16 @@ class _Parser:
         self.width = len(_cells(data[0][1], delim))
         self.known, self.meta, self.notes = {}, {}, []
         self.rows: dict = {}          # kind -> (line, cells)
-        self.header = None            # (line, cells): the row naming the columns, time first
+        self.header: tuple | None = None  # (line, cells): the row naming the columns, time first
         self.unnamed = []             # rows with an empty first cell
         self.rates: list = []         # (rate_hz or None, bounds or None, line, text)
         self.other: list = []         # (line, label, cells): label rows of no known kind
-        self.table = None             # (line, text, kinds): a channel table's header row
+        self.table: tuple | None = None  # (line, text, kinds): a channel table's header row
         self.table_rows: dict = {}    # channel id (lower case) -> (line, text, values)
         self.ident = None             # the channel id of the column being assembled
         self.source: dict = {}        # kind -> (line, text) the last cell() came from
 
-    def fail(self, number, line, what, hint):
+    def fail(self, number, line, what, hint) -> NoReturn:
         raise InputError(f"line {number} ({_show(line)}): {what}", file=self.path, hint=hint)
 
     # ---- rows
@@ -413,6 +414,7 @@ class _Parser:
         return True
 
     def table_row(self, number, line, cells):
+        assert self.table is not None  # a table row is read only under a table's header
         ident = cells[0].strip().lower()
         if ident in self.table_rows:
             self.fail(number, line, f"a second row for channel {cells[0]!r} (the first is line "
@@ -465,7 +467,8 @@ class _Parser:
         if u in _RATE_UNITS:
             interval, scale = False, _RATE_UNITS[u]
         elif u.replace("µ", "u") in _TIME_UNITS or u in _TIME_UNITS:
-            interval, scale = True, _TIME_UNITS.get(u, _TIME_UNITS.get(u.replace("µ", "u")))
+            interval, scale = True, (_TIME_UNITS[u] if u in _TIME_UNITS
+                                     else _TIME_UNITS[u.replace("µ", "u")])
         elif u:
             self.fail(number, line, f"unit {unit!r} is neither a rate (Hz, kHz) nor a time "
                       "(s, ms, us)", "write the sample rate in Hz or the interval in s")
@@ -523,8 +526,9 @@ class _Parser:
             self.source[kind] = row[:2]
             return row[2][k]
         entry = self.table_rows.get((self.ident or "").lower())
-        if entry is not None and kind in self.table[2]:
-            i = self.table[2].index(kind)
+        kinds = self.table[2] if self.table is not None else ()  # a table row has its table
+        if entry is not None and kind in kinds:
+            i = kinds.index(kind)
             if i < len(entry[2]) and entry[2][i] not in ("", "-"):
                 self.source[kind] = entry[:2]
                 return entry[2][i]
@@ -564,7 +568,7 @@ class _Parser:
         names = [c["name"] for c in cols]
         data_lines = self.data if keep == list(range(len(first))) else self.trimmed(keep, first)
         applied = "scaling" not in self.rows and not (self.table and "scaling" in self.table[2])
-        per_channel = {"range": {}, "sensitivity": {}}
+        per_channel: dict[str, dict] = {"range": {}, "sensitivity": {}}
         coeff, offset, meta = [], [], dict(self.meta)
         for c in cols:
             coeff.append(c["coeff"])
@@ -653,10 +657,11 @@ class _Parser:
 
     def unit(self, j, shift, hunit):
         u = self.cell("unit", j, shift)
-        row = self.source.get("unit")
         if u is not None:
             u = _unit_cell(u)
             if hunit and _unit_cell(hunit) != u:
+                row = self.source["unit"]  # where cell() found u
+                assert self.header is not None  # hunit is read from the header
                 self.fail(row[0], row[1], f"column {j + 1} is in {u!r} here, in {hunit!r} in the "
                           f"header (line {self.header[0]})", "keep one unit per column")
         return u or (_unit_cell(hunit) if hunit else None)

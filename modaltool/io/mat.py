@@ -459,7 +459,8 @@ def _frf_unit_given(unit, outs, ins, unit_options, path) -> tuple:
 
 
 def _pairs(vars_, path, freq):
-    h, c = {}, {}
+    h: dict[tuple[int, int], np.ndarray] = {}
+    c: dict[tuple[int, int], np.ndarray] = {}
     for k, v in vars_.items():
         m = _PAIR.fullmatch(k)
         if not m:
@@ -618,8 +619,8 @@ def _signalcalc_read(vars_, path):
         given = ", ".join(sorted(map(str, out_u | in_u)))
         raise InputError(f"the channels are in different units ({given})", file=path,
                          hint="export every response in one unit (e.g. g)")
-    out_u, in_u = out_u.pop(), in_u.pop()
-    unit = f"{out_u}/{in_u}" if out_u and in_u else _opt_text(vars_, "unit")
+    out_unit, in_unit = out_u.pop(), in_u.pop()
+    unit = f"{out_unit}/{in_unit}" if out_unit and in_unit else _opt_text(vars_, "unit")
     names = _signalcalc_names(vars_, path, refs + outs)
     return H, coh, [names[k] for k in outs], [names[r] for r in refs], freq, unit
 

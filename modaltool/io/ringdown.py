@@ -209,6 +209,7 @@ def _csv_table(body) -> tuple:
     cols = []
     for h in header:
         m = re.match(r"^(.*?)\s*(?:\[(.*)\])?$", h)
+        assert m is not None  # the pattern matches any one line
         cols.append((m.group(1).strip(), (m.group(2) or "").strip()))
     return cols, data
 

@@ -118,7 +118,7 @@ class SegmentedStream:
 
     def __init__(self, source: StreamCapture, starts, frame: int, meta: dict):
         check_hit_size(int(frame), len(source.response_channels), source.fs, source.n_samples)
-        self.source = source
+        self.source: StreamCapture | None = source  # None: StreamSegments reads hits itself
         self.starts = [int(s) for s in starts]
         self.frame = int(frame)
         self.fs = source.fs
@@ -149,6 +149,7 @@ class SegmentedStream:
     def hit(self, h: int) -> tuple:
         """Force ``(n,)`` and responses ``(n_ch, n)`` of hit ``h``, read from disk."""
         s = self.starts[h]
+        assert self.source is not None  # set here; StreamSegments has its own hit()
         return self.source.read(s, s + self.frame)
 
     @property

@@ -43,7 +43,9 @@ def _spec_matches(spec: str, d: dict, name: str | None) -> bool:
 
 def _time_groups(recs, factors) -> tuple:
     """Records grouped by channel, in order of appearance: (keys, {key: [records]}, labels)."""
-    keys, groups, labels = [], {}, {}
+    keys: list = []
+    groups: dict = {}
+    labels: dict = {}
     for d in recs:
         names = _named_dofs(d)
         key = (_dof_key(d, "rsp"), names[0] if names else None, _is_force(d, factors))
@@ -290,7 +292,7 @@ def write_modes(model, path) -> None:
     dofs = model.dofs
     nodes = _node_numbers([c.point for c in model.inputs] + [c.point for c in dofs])
     node_order = list(dict.fromkeys(c.point for c in dofs))
-    slots = {}
+    slots: dict = {}
     for k, c in enumerate(dofs):
         code = _dir_code(c)
         slot = (c.point, abs(code) - 1)
@@ -514,7 +516,8 @@ def describe(path) -> dict:
         sets = _load(path, header_only=big)
         if not any(d["type"] in (55, 58) for d in sets):
             raise _nothing_usable(sets, "frf")
-        entries, counts = [], {}
+        entries: list = []
+        counts: dict = {}
         for d in sets:
             t = d["type"]
             counts[str(t)] = counts.get(str(t), 0) + 1

@@ -7,7 +7,7 @@ from __future__ import annotations
 import re
 import warnings
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -56,7 +56,7 @@ def read_frf(path):
         tau = _float(t5.get("tau"))
         if tau:
             processing.append({"step": "window", "exponential_tau_s": tau})
-        meta = {"format": "uff"}
+        meta: dict[str, Any] = {"format": "uff"}
         band = [_float(v) for v in t5.get("band", "").split(":")] if "band" in t5 else None
         if band and len(band) == 2 and None not in band:
             meta["excited_band_hz"] = band
@@ -64,7 +64,7 @@ def read_frf(path):
             meta["coherence_missing"] = [[cells.ochans[cells.out_keys[i]].name,
                                           cells.ichans[cells.in_keys[j]].name]
                                          for i, j in missing]
-        read_step = {"step": "read", "format": "uff58"}
+        read_step: dict[str, Any] = {"step": "read", "format": "uff58"}
         if cells.notes:
             read_step["scalar_dofs_read_as_plus_x"] = sorted(set(cells.notes))
         if f.size and f[0] == 0.0:
@@ -95,8 +95,10 @@ class _Cells(NamedTuple):
 
 def _frf_cells(recs, factors) -> _Cells:
     """The FRF records by output and input, refusing a second form or a repeated pair."""
-    out_keys, in_keys, cells = [], [], {}
-    quantity = None
+    out_keys: list = []
+    in_keys: list = []
+    cells: dict = {}
+    quantity: str | None = None
     notes: list = []
     ochans, ichans = {}, {}
     for d in recs:
@@ -123,6 +125,7 @@ def _frf_cells(recs, factors) -> _Cells:
             ichans[ki] = _channel(d, "ref", "force", extra.get("ref_unit", ud),
                                  names[1] if len(names) > 1 else None, notes)
         cells[ko, ki] = (d, factor)
+    assert quantity is not None  # recs holds a record (the caller checks)
     return _Cells(out_keys, in_keys, cells, ochans, ichans, quantity, notes)
 
 

@@ -311,6 +311,8 @@ def _ratio_label(label: str):
 def _frf_units(d: dict, factors, what: str):
     """(output quantity, factor to SI, output unit, input unit) of an FRF record."""
     num, den = _label(d, "ordinate"), _label(d, "orddenom")
+    qn: str | None  # a quantity, None when the label names none
+    qd: str | None
     if num is not None and den is None:
         pair = _ratio_label(num)
         if pair is not None:
@@ -388,7 +390,7 @@ def _dof_key(d: dict, role: str) -> tuple:
 def _nothing_usable(sets, want: str) -> InputError:
     """The error for a file without the records ``want`` needs, saying what it holds."""
     types = sorted({d["type"] for d in sets})
-    funcs = {}
+    funcs: dict[str, int] = {}
     for d in sets:
         if d["type"] == 58:
             name = FUNCTION_TYPES.get(int(d.get("func_type", 0)), "unknown")
