@@ -66,7 +66,7 @@ def window_tau(processing) -> float | None:
     return tau
 
 
-def record_timing(frf) -> tuple:
+def record_timing(frf) -> tuple[float | None, float | None]:
     """``(T, t0)``: frame length (1/Δf, s) and impact time in the frame (s) of FRFs made by
     :func:`~modaltool.measure.frf.estimate_frf` (from its ``processing``), else ``(None, None)``."""
     t0 = df = None
@@ -197,7 +197,7 @@ def _multiband_clusters(method, f, Y, orders, inner, *, auto_order=True, shift=0
         return (mac is not None and mac_rows(c.shape, k.shape) < mac
                 and d > RESOLVABLE * max(c.damping_ratio, k.damping_ratio) * abs(c.pole))
 
-    kept = []
+    kept: list = []
     for c in pooled:
         close = [k for k in kept if not apart(c, k)]
         if not close:
@@ -346,7 +346,7 @@ def compress(Y: np.ndarray, *, rel: float = 1e-3) -> tuple:
     rms = np.sqrt(np.mean(np.abs(Y) ** 2, axis=1))
     Yn = Y[rms > 0] / rms[rms > 0, None]
     _, sv, vh = np.linalg.svd(Yn, full_matrices=False)
-    k = int(min(MAX_PCS, max(MAX_DIRECT_FRFS, np.count_nonzero(sv >= rel * sv[0]))))
+    k = int(min(MAX_PCS, max(MAX_DIRECT_FRFS, int(np.count_nonzero(sv >= rel * sv[0])))))
     k = min(k, sv.size)
     return (sv[:k, None] * vh[:k]).reshape((k,) + tail), True
 
@@ -385,7 +385,9 @@ def _blocks(f, lam, spec) -> tuple:
     group of more than :data:`MAX_BLOCK` cut into consecutive pieces; and whether any was cut
     (then neighbouring pieces interact)."""
     fr, half = _half_widths(f, lam, spec)
-    groups, cur, top = [], [], -np.inf
+    groups: list = []
+    cur: list = []
+    top = -np.inf
     for i in np.argsort(fr):
         if cur and fr[i] - half[i] > top:
             groups.append(cur)
@@ -524,7 +526,8 @@ def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, dims=No
     # --near: the validated mode at each frequency, else a stable cluster there that passes the
     # validation once refined with the others; never the nearest pole far away
     df = line_spacing(f)
-    chosen, added = [], []  # chosen: (near frequency, pole index)
+    chosen: list = []  # (near frequency, pole index)
+    added: list = []
     for fn in near:
         tol = max(NEAR_TOL * fn, NEAR_LINES * df)
         fr = np.abs(lam) / (2 * math.pi)

@@ -254,7 +254,7 @@ def _mode_errors(decays, fs, lam):
         half = max(3 * z, 0.01) * fn
         num = den = 0.0
         for f, D, R in specs:
-            sel = np.abs(f - fn) <= half
+            sel: np.ndarray = np.abs(f - fn) <= half  # a mask, else the two nearest lines
             if not sel.any():
                 sel = np.argsort(np.abs(f - fn))[:2]
             num += float(np.sum(R[sel] ** 2))

@@ -102,6 +102,7 @@ def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, frf_o
     # so a long record costs MAX_GROUPS refits, not one per hit); each leave-out FRF is the
     # full estimate's spectra less its group's, no second pass over the samples
     groups = parted.groups
+    assert model.band is not None  # fit_modes gives its model the band it fitted
     for group in each(groups, "fit: jackknife"):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -111,10 +112,10 @@ def fit_capture(capture, *, estimator: str = "H1", jackknife: bool = True, frf_o
         if tau:
             lam = lam + 1.0 / tau
         est.append(lam)
-    est = np.array(est)  # (n_groups, n_modes)
+    est_poles = np.array(est)  # (n_groups, n_modes)
     modes = []
     for r, m in enumerate(model.modes):
-        fz = np.array([modal_from_pole(p) for p in est[:, r]])
+        fz = np.array([modal_from_pole(p) for p in est_poles[:, r]])
         ok = np.abs(fz[:, 0] - m.frequency_hz) <= 0.02 * m.frequency_hz
         if ok.sum() >= 3:
             modes.append(m.with_(frequency_std_hz=jackknife_std(fz[ok, 0]),

@@ -153,7 +153,7 @@ def _reduced_normal_matrices(r, s, T_sum, orders):
         return lambda n: _reduced_by_least_squares(r, s, T_sum, n)
     Linv = np.linalg.inv(L)  # lower triangular
     W = Linv[None] @ S  # (n_frf, k, i)
-    gram = {}
+    gram: dict = {}
 
     def reduced(n):
         m = n + 1

@@ -99,7 +99,7 @@ def reference_figures(pole: complex, residues: np.ndarray, outputs, inputs, refs
     out["modal_mass_per_reference_kg"] = masses
     known = {n: m for n, m in masses.items() if m is not None}
     if known:  # the reference the mode's shape is scaled at (model.modal.scale_mode)
-        out["modal_mass_at"] = min(known, key=known.get)
+        out["modal_mass_at"] = min(known, key=known.__getitem__)
     return out
 
 

@@ -154,7 +154,7 @@ def _reduced(r, s, t, nmax):
         return reduced_ls
     Linv = np.linalg.inv(L)
     W = Linv[None] @ S  # (n_o, k, (N+1)·n_i)
-    gram = {"rows": 0, "G": np.zeros((m_all * n_i, m_all * n_i))}
+    gram: dict = {"rows": 0, "G": np.zeros((m_all * n_i, m_all * n_i))}
 
     def reduced(n):
         m, k = n + 1, (n + 1) * n_i

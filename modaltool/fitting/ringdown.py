@@ -95,10 +95,10 @@ def fit_ringdown(record: Record, *, band=None, n_modes: int | None = None,
         for k in range(len(segs)):
             rest = [s for j, s in enumerate(segs) if j != k]
             est.append(refine_decay_poles(rest, record.fs, fit.poles))
-        est = np.array(est)
+        est_poles = np.array(est)
         new = []
         for r, m in enumerate(modes):
-            fz = np.array([modal_from_pole(p) for p in est[:, r]])
+            fz = np.array([modal_from_pole(p) for p in est_poles[:, r]])
             new.append(m.with_(frequency_std_hz=jackknife_std(fz[:, 0]),
                                damping_std=jackknife_std(fz[:, 1])))
         modes = new

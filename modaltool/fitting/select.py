@@ -90,7 +90,7 @@ def eliminate(frequency_hz, Y, poles, quantity, frf_weights, *, n_modes=None, f_
     protect = set(protect)
     if shape_idx is None:
         shape_idx = np.arange(n_frf)
-    stats = {}
+    stats: dict = {}
     while keep:
         full = lsfd(f, Yw, lam[keep], quantity)
         ss = float(full.rss.sum())

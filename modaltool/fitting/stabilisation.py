@@ -120,7 +120,7 @@ def stabilisation_diagram(per_order, band, *, criteria=None, max_damping: float 
             if not (0 < zc <= max_damping):
                 st.append("u")
                 continue
-            if prev_lam is None or prev_lam.size == 0:
+            if prev_lam is None or prev_shape is None or prev_lam.size == 0:  # set together
                 st.append("o")
                 continue
             j = int(np.argmin(np.abs(prev_lam - p)))
@@ -211,6 +211,7 @@ def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = Non
     if min_orders is None:
         min_orders = max(3, int(math.ceil(0.15 * n_ord)))
     lam_l, ord_l, sh_l = [], [], []
+    i: int | np.integer  # a position (enumerate), then an array index (flatnonzero)
     for k, (lam, st, sh) in enumerate(zip(diagram.poles, diagram.status, diagram.shapes, strict=True)):
         for i, s in enumerate(st):
             if s in statuses:
@@ -234,6 +235,7 @@ def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = Non
     alive = np.ones(lam.size, bool)
     clusters = []
     while alive.any():
+        best: int | np.integer
         best, best_n = -1, 0
         for i in np.flatnonzero(alive):
             n = np.unique(ordk[within[i] & alive]).size
@@ -241,12 +243,12 @@ def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = Non
                 best, best_n = i, n
         if best_n < min_orders:
             break
-        members = []
+        picked = []
         for k in np.unique(ordk[within[best] & alive]):
             cand = np.flatnonzero(within[best] & alive & (ordk == k))
             j = cand[np.argmin(dist[best, cand])]
-            members.append(j)
-        members = np.array(members)
+            picked.append(j)
+        members = np.array(picked)
         mult = 1
         if shape_mac is not None:  # orders with a second pole here, of another shape
             twin = (dist[members] <= repeated_tol * zeta[members, None] * np.abs(lam[members, None]))
