@@ -48,7 +48,7 @@ def shaper_table(d) -> str:
         else:
             out.append(f"{SHAPER_LABELS[d.type]} shaper for {sig(m.frequency_hz)} Hz, "
                        f"ζ {sig(m.damping_ratio)}{where}")
-    rows = [(i + 1, f"{1e3 * t:.2f}", f"{a:.4f}")
+    rows: list[tuple] = [(i + 1, f"{1e3 * t:.2f}", f"{a:.4f}")
             for i, (t, a) in enumerate(zip(d.shaper.times_s, d.shaper.amplitudes, strict=True))]
     out.append(_grid(rows, ("impulse", "time [ms]", "amplitude")))
     out.append(f"duration (added delay): {1e3 * d.duration_s:.2f} ms")

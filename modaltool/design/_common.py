@@ -43,7 +43,8 @@ class DesignMode:
     source: str | None = None
 
     def to_dict(self) -> dict:
-        d = {"frequency_hz": self.frequency_hz, "damping_ratio": self.damping_ratio}
+        d: dict[str, float | int | str] = {"frequency_hz": self.frequency_hz,
+                                           "damping_ratio": self.damping_ratio}
         if self.modal_mass_kg is not None:
             d["modal_mass_kg"] = self.modal_mass_kg
         if self.number is not None:
@@ -94,7 +95,7 @@ def dominant_mode(model: ModalModel) -> int:
     ``≈ 1/(2 ζ m)`` among modes with a modal mass; without modal masses (a fit from a ring-down
     or a command) the largest ``extra.peak_response`` (the mode's largest response); the lowest
     mode when neither is known."""
-    peaks = [m.extra.get("peak_response") if isinstance(m.extra, dict) else None
+    peaks: list = [m.extra.get("peak_response") if isinstance(m.extra, dict) else None
              for m in model.modes]
     if all(modal_mass(model, m) is None for m in model.modes) and any(
             isinstance(p, (int, float)) and not isinstance(p, bool) for p in peaks):

@@ -99,7 +99,7 @@ def _features(A, t, z, type):
     maxs = [i for i in range(1, r.size - 1) if V[i] >= V[i - 1] and V[i] > V[i + 1]]
     out = []
     for side in (-1, 1):
-        picked = []
+        picked: list = []
         for kind in _SIDE[type]:
             pool = mins if kind == "zero" else maxs
             last = picked[-1] if picked else 1.0

@@ -240,7 +240,7 @@ def stability_lobes(target=None, *, kf: float | None = None, flutes: int = 1,
     if isinstance(flutes, bool) or int(flutes) != flutes or int(flutes) < 1:
         raise InputError(f"`flutes` must be a positive whole number, got {flutes!r}")
     flutes = int(flutes)
-    notes = []
+    notes: list[str] = []
     f, G, gcall = _tool_receptance(target, stiffness_n_per_m, mass_kg, damping_ratio, name)
     params = {"flutes": flutes}
     limit = _limit_function(model, params, kf, kt, kr, radial_immersion, milling, flutes)

@@ -460,7 +460,8 @@ class ShaperDesign:
              "vtol": self.vtol}
         if self.servo_period_s is not None:
             d["servo_period_s"] = self.servo_period_s
-            d["residual_before_rounding"] = [float(x) for x in self.residual_before_rounding]
+            if self.residual_before_rounding is not None:  # design_shaper sets both
+                d["residual_before_rounding"] = [float(x) for x in self.residual_before_rounding]
         if len(self.sensitivity) == 2:
             d["sensitivity"] = {"damping_ratio": float(self.modes[0].damping_ratio),
                                 "frequency_hz": [float(x) for x in self.sensitivity[0]],
@@ -501,7 +502,7 @@ def _targets(target, damping_ratio, modes, names):
 
 
 def design_shaper(target, type: str | None = None, *, damping_ratio: float | None = None,
-                  modes: Sequence[int] | None = None, vtol: float = 0.05,
+                  modes: Sequence[int] | Sequence[Sequence[int]] | None = None, vtol: float = 0.05,
                   band_hz: tuple | None = None, spread: float | None = None,
                   servo_period_s: float | None = None, allow_negative: bool = False,
                   names: Sequence[str] | None = None) -> ShaperDesign:
@@ -556,7 +557,10 @@ def design_shaper(target, type: str | None = None, *, damping_ratio: float | Non
     if spread is not None and not 0 <= float(spread) < 1:
         raise InputError(f"`spread` must be a fraction in [0, 1) (0.15 for ±15 %), got {spread!r}")
     n_modes = len(groups[0])
-    design_modes, bands, trains, notes = [], [], [], []
+    design_modes: list = []
+    bands: list = []
+    trains: list = []
+    notes: list[str] = []
     for j in range(n_modes):
         dm, band, train = _design_mode(typ, [g[j] for g in groups], several, n_modes, band_hz,
                                        spread, vtol, notes)

@@ -43,7 +43,7 @@ def mode_axes(model: ModalModel) -> list:
     point = model.inputs[0].point
     idx = [i for i, c in enumerate(model.dofs) if c.point == point]
     D = np.array([model.dofs[i].direction for i in idx]) if idx else None
-    out = []
+    out: list[tuple[str | None, float | None]] = []
     for m in model.modes:
         if m.shape is None or D is None:
             out.append((None, None))
@@ -121,7 +121,7 @@ def design_axis_shapers(target, type: str | None, axes: Sequence[str] | None = N
             if a is None:
                 raise unknown
             ax = a
-        plan = {ax: [list(modes)] * len(models)}
+        plan: dict[str, list[list[int] | None]] = {ax: [list(modes)] * len(models)}
     else:
         if axes:
             todo = list(axes)
@@ -132,8 +132,8 @@ def design_axis_shapers(target, type: str | None, axes: Sequence[str] | None = N
             todo = [a for a in AXES if a in got]
         plan = {}
         for a in todo:
-            per = [_axis_mode(m, a, nm[i]) for i, m in enumerate(models)]
-            plan[a] = [None if p is None else [p] for p in per]
+            found = [_axis_mode(m, a, nm[i]) for i, m in enumerate(models)]
+            plan[a] = [None if p is None else [p] for p in found]
     out = {}
     for a in AXES:
         if a in plan:

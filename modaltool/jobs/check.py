@@ -1,6 +1,8 @@
 """``modaltool check`` as one library call: read a capture or FRF file, run the quality checks."""
 from __future__ import annotations
 
+from typing import Any
+
 from modaltool.measure.quality import (LEVEL_DB, MIN_FRAC, SHIFT_PCT, check_linearity,
                                        check_reciprocity, hit_scatter)
 
@@ -23,7 +25,7 @@ def check_file(path, *, estimator: str = "H1", frf_opts=None, layout=None, band=
     from modaltool.io import file_kind, read_capture, read_frf
     from modaltool.errors import ModaltoolError
 
-    out = {"file": str(path), "linearity": None, "scatter": None, "reciprocity": None,
+    out: dict[str, Any] = {"file": str(path), "linearity": None, "scatter": None, "reciprocity": None,
            "skipped": {}}
     try:
         kind = file_kind(path)

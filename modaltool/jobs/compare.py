@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -329,7 +330,7 @@ def compare_reports(paths, *, reference=None, by: str | None = None, min_mac: fl
     order = order_reports(paths, models, by)
     paths = [paths[k] for k in order]
     models = [models[k] for k in order]
-    kw = dict(min_mac=min_mac, max_shift_pct=max_shift_pct, threshold_pct=threshold_pct)
+    kw: dict[str, Any] = dict(min_mac=min_mac, max_shift_pct=max_shift_pct, threshold_pct=threshold_pct)
     comparisons = []
     if reference is not None:
         ref_model = read_report(reference)

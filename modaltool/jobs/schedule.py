@@ -43,7 +43,9 @@ def schedule_shapers(paths, key: str, type: str | None = None, *, modes=None,
     paths = expand_paths(paths)
     models = [read_report(p) for p in paths]
     order = order_reports(paths, models, key)
-    rows, designs, seen = [], [], {}
+    rows: list = []
+    designs: list = []
+    seen: dict = {}  # tag value -> report path
     typ = type or "zvd"
     if typ == "si":
         raise InputError("--schedule designs one shaper per report; SI is for one shaper over "

@@ -136,6 +136,7 @@ def plot_fit(model, frf, *, channels=None, xscale: str = "auto", band=None, phas
         phase_spec = gs[g * rows_per + 1, c] if phase else None
         _fit_panel(fig, ax, first, phase_spec, f, frf.H[o, i, sel], S[mo, mi],
                    f"{frf.outputs[o].name} / {frf.inputs[i].name}", view)
+    assert first is not None  # pairs is not empty (ncols divides above)
     handles, labs = first.get_legend_handles_labels()
     mh = _mode_handles(model.modes)
     fig.legend(handles + mh, labs + [h.get_label() for h in mh], loc="outside lower center",

@@ -335,7 +335,8 @@ def plot_hits(capture, qa=None, *, threshold: float | None = None,
     rows = 1 + len(idx)
     fig = new_figure(size or (11.0, 1.55 * rows + 1.2))
     gs = fig.add_gridspec(rows, 2, width_ratios=[2.3, 1.0])
-    left, right = [], []
+    left: list = []
+    right: list = []
     for r in range(rows):
         left.append(fig.add_subplot(gs[r, 0], sharex=left[0] if left else None))
         right.append(fig.add_subplot(gs[r, 1], sharex=right[1] if r > 1 else None))
@@ -467,6 +468,7 @@ def plot_frf(frfsets, labels=None, *, channels=None, form: str | None = None,
         axes["mag"].set_title(f"{out_name} / {in_name}" + (" (driving point)" if dp else ""))
         _dress_frf_panel(axes, unit, exc, hi, kinds)
         axes[kinds[-1]].set_xlabel("Frequency (Hz)")
+    assert first is not None  # pairs is not empty (ncols divides above)
     first.set_xscale(scale)
     first.set_xlim(lo, hi)
     handles, labs = first.get_legend_handles_labels()

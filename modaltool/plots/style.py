@@ -69,7 +69,7 @@ def styled(func):
 
         rc = dict(RC)
         rc["axes.prop_cycle"] = cycler(color=list(PALETTE))
-        with mpl.rc_context(rc):
+        with mpl.rc_context(rc):  # type: ignore[arg-type]  # the stubs take Literal keys only
             return func(*args, **kwargs)
 
     return wrapper
