@@ -197,6 +197,23 @@ class TestDesign:
         A, tq = quantize(*shaper_impulses("zv", 15, 0.05), 0.004, [(15, 0.05)])
         assert residual_vibration(A, tq, 15, 0.05) < 1e-3
 
+    def test_servo_period_without_the_residual_before_rounding(self):
+        """A ShaperDesign made by hand with a servo period but no residual before rounding
+        (the field may be None) writes its dict without that key; to_dict iterated None before
+        (mypy found it)."""
+        from dataclasses import replace
+
+        d = design_shaper(15.0, "zvd", damping_ratio=0.05, servo_period_s=0.001)
+        full = d.to_dict()
+        assert full["servo_period_s"] == 0.001
+        assert len(full["residual_before_rounding"]) == 1
+        bare = replace(d, residual_before_rounding=None).to_dict()
+        assert bare["servo_period_s"] == 0.001
+        assert "residual_before_rounding" not in bare
+        assert {k: v for k, v in full.items() if k != "residual_before_rounding"} == bare
+        assert "ms servo grid; residual before rounding " in shaper_table(d)
+        assert "ms servo grid\n" in shaper_table(replace(d, residual_before_rounding=None))
+
     def test_spread_and_band(self):
         d = design_shaper(15.0, "si", damping_ratio=0.05, spread=0.2)
         assert d.bands_hz[0] == pytest.approx((12.0, 18.0))

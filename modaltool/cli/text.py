@@ -53,8 +53,10 @@ def shaper_table(d) -> str:
     out.append(_grid(rows, ("impulse", "time [ms]", "amplitude")))
     out.append(f"duration (added delay): {1e3 * d.duration_s:.2f} ms")
     if d.servo_period_s is not None:
-        out.append(f"on the {sig(1e3 * d.servo_period_s)} ms servo grid; residual before "
-                   "rounding " + ", ".join(f"{100 * v:.3g} %" for v in d.residual_before_rounding))
+        before = d.residual_before_rounding  # None in a design made without design_shaper
+        out.append(f"on the {sig(1e3 * d.servo_period_s)} ms servo grid" + (
+            "" if before is None else
+            "; residual before rounding " + ", ".join(f"{100 * v:.3g} %" for v in before)))
     out.append(f"insensitivity at V ≤ {sig(100 * d.vtol, 3)} %: {_insensitivity_text(d)}")
     rows = [((r["report"] or "-"), r["mode"] or "-", sig(r["frequency_hz"]),
              sig(r["damping_ratio"]), f"{100 * r['residual']:.3g}") for r in d.residuals]
