@@ -429,8 +429,8 @@ def read_frf(path, unit_options=None):
         freq = np.asarray(freq, dtype=float).reshape(-1)
         keep = freq > 0  # the DC line carries no FRF
         _, n_avg = _get(vars_, "n_averages")
-        return FRFSet(freq[keep], H[..., keep] * factor,
-                      None if coh is None else coh[..., keep],
+        H_kept = H[..., keep] * factor
+        return FRFSet(freq[keep], H_kept, np.ones(H_kept.shape) if coh is None else coh[..., keep],
                       tuple(Channel.from_name(n, out_q) for n in outs),
                       tuple(Channel.from_name(n, "force") for n in ins), quantity=quantity,
                       estimator=_opt_text(vars_, "estimator") or "unknown",
@@ -459,7 +459,8 @@ def _frf_unit_given(unit, outs, ins, unit_options, path) -> tuple:
 
 
 def _pairs(vars_, path, freq):
-    h, c = {}, {}
+    h: dict[tuple[int, int], np.ndarray] = {}
+    c: dict[tuple[int, int], np.ndarray] = {}
     for k, v in vars_.items():
         m = _PAIR.fullmatch(k)
         if not m:
@@ -618,8 +619,8 @@ def _signalcalc_read(vars_, path):
         given = ", ".join(sorted(map(str, out_u | in_u)))
         raise InputError(f"the channels are in different units ({given})", file=path,
                          hint="export every response in one unit (e.g. g)")
-    out_u, in_u = out_u.pop(), in_u.pop()
-    unit = f"{out_u}/{in_u}" if out_u and in_u else _opt_text(vars_, "unit")
+    out_unit, in_unit = out_u.pop(), in_u.pop()
+    unit = f"{out_unit}/{in_unit}" if out_unit and in_unit else _opt_text(vars_, "unit")
     names = _signalcalc_names(vars_, path, refs + outs)
     return H, coh, [names[k] for k in outs], [names[r] for r in refs], freq, unit
 
