@@ -93,7 +93,7 @@ def output_only_spectra(record, *, references=None, n_lines: int | None = None):
                    "max_lag": int(hs.max_lag), "references": [chans[i].name for i in refs]},
                   {"step": "window", "exponential_tau_s": float(hs.tau_s),
                    "applied_to": "output correlations"})
-    return FRFSet(frequency=hs.frequency, H=H, coherence=None, outputs=chans,
+    return FRFSet(frequency=hs.frequency, H=H, coherence=np.ones(H.shape), outputs=chans,
                   inputs=tuple(chans[i] for i in refs), quantity="accelerance",
                   estimator="half-spectrum", n_averages=1, processing=processing,
                   sample_rate=record.fs, meta=meta)
