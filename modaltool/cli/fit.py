@@ -39,6 +39,10 @@ from modaltool.registry import FIT_METHODS
 @click.option("--ringdown", is_flag=True,
               help="FILE is a ring-down record (responses, maybe a command, no force): fit "
                    "the free decays after its moves.")
+@click.option("--output-only", "output_only", is_flag=True,
+              help="FILE is a record of responses in operation (unmeasured, broadband "
+                   "forces): fit the half-spectra of its output correlations (operational "
+                   "pLSCF); shapes unscaled, no modal masses.")
 @click.option("--command", "from_command", is_flag=True,
               help="FILE is a ring-down record with a command channel: fit the FRF from the "
                    "command to the responses.")
@@ -49,7 +53,7 @@ from modaltool.registry import FIT_METHODS
 @handle_errors
 def fit(files, out, out_dir, method, band, n_modes, near, max_order, references, stab_csv,
         plot_dir, tags,
-        ringdown, from_command, estimator, exp_window, force_window, keep_all, threshold,
+        ringdown, output_only, from_command, estimator, exp_window, force_window, keep_all, threshold,
         pretrigger_s, frame_s, holdoff_s, jobs, scheduler, as_json, **layout):
     """Modes of captures or FRF files: frequency, damping, modal mass, shape — automatically.
 
@@ -70,20 +74,25 @@ def fit(files, out, out_dir, method, band, n_modes, near, max_order, references,
     from modaltool.jobs.compare import parse_tags
 
     band_t, near_l, tags_d = parse_band(band), parse_near(near), parse_tags(tags)
-    if ringdown or from_command:
-        if ringdown and from_command:
-            raise click.UsageError("give --ringdown or --command, not both")
+    if ringdown or from_command or output_only:
+        if ringdown + from_command + output_only > 1:
+            raise click.UsageError("give one of --ringdown, --command and --output-only")
         if stab_csv or plot_dir:
             raise click.UsageError("--stabilisation and --plot take hammer captures or FRF files")
+        if references is not None and not output_only:
+            raise click.UsageError("--references takes FRF files, captures or --output-only "
+                                   "records")
         from modaltool.jobs.ringdown import ringdown_job
 
         run_files(ringdown_job, files, jobs=jobs, scheduler=scheduler, as_json=as_json,
                   status=_fit_status,
                   summary_header=["file", "modes", "worst coherence", "fit error", "status"],
-                  summary_row=_fit_row, kind="ringdown" if ringdown else "command", out=out,
+                  summary_row=_fit_row,
+                  kind="ringdown" if ringdown else "output-only" if output_only else "command",
+                  out=out,
                   out_dir=out_dir, inputs=list(files), settings=_settings(), tags=tags_d,
                   band=band_t, n_modes=n_modes, near=near_l, max_order=max_order,
-                  method=method, estimator=estimator)
+                  method=method, estimator=estimator, references=parse_references(references))
         return
     frf_opts = {"exp_window": parse_exp_window(exp_window), "force_window": force_window,
                 "keep_all": keep_all, "threshold": threshold, "pretrigger_s": pretrigger_s,
@@ -104,7 +113,7 @@ def _settings() -> dict:
     skip = {"files", "as_json", "jobs", "scheduler", "out", "out_dir", "stab_csv", "plot_dir"}
     opts, from_config = {}, []
     for name, value in ctx.params.items():
-        if name in skip or (name in ("ringdown", "from_command") and not value):
+        if name in skip or (name in ("ringdown", "from_command", "output_only") and not value):
             continue  # the input kind is said by input_kind; a hammer report stays as it was
         opts[name] = list(value) if isinstance(value, tuple) else value
         if ctx.get_parameter_source(name) == click.core.ParameterSource.DEFAULT_MAP:

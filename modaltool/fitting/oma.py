@@ -7,9 +7,9 @@ FRFs with the reference channels in the place of the inputs, so they go through
 references, the stabilisation diagram, the clustering, the validation, the LSFD — as an FRF set
 would, with three differences:
 
-- the half-spectra are given in the accelerance form the fit models, ``(jω + 1/τ)² S⁺(ω)``, and
-  the lag window's ``1/τ`` is recorded as an exponential window, so the damping it adds to every
-  pole is removed exactly (docs/oma.md);
+- the half-spectra of the sampled correlations are fitted on the bilinear-warped frequency
+  axis, where they are exactly sums of continuous pole terms (:func:`output_only_spectra`); the
+  poles are mapped back, and the lag window's ``1/τ`` taken off them (docs/oma.md);
 - no force was measured: the shapes are unscaled, modal masses null (``scaled=False``), and a
   note in the report says so;
 - the references: every channel up to :data:`~modaltool.fitting.references.MAX_REFERENCES`
@@ -26,7 +26,7 @@ from modaltool.errors import DataQualityWarning, InputError
 __all__ = ["fit_output_only", "output_only_spectra", "DEFAULT_LINES"]
 
 #: lines of the half-spectra by default (lags to twice this)
-DEFAULT_LINES = 2048
+DEFAULT_LINES = 1024
 
 UNSCALED_NOTE = ("output-only: no force was measured, so the shapes are unscaled and there are "
                  "no modal masses (a hammer or shaker test at one point scales them)")
@@ -51,8 +51,37 @@ def _reference_index(record, references) -> list:
     return [names.index(n) for n in given]
 
 
+#: the default band stops here, as a fraction of the sample rate (the warped axis stretches
+#: towards fs/2: tan(π·0.4) = 3.1)
+TOP_FRACTION = 0.4
+
+
+def warp(f_hz, fs: float) -> np.ndarray:
+    """The bilinear (Tustin) frequency warp ``f' = (fs/π)·tan(π f/fs)``, Hz: the axis on which
+    a sampled correlation's half-spectrum is exactly a sum of continuous pole terms."""
+    return fs / np.pi * np.tan(np.pi * np.asarray(f_hz, float) / fs)
+
+
+def unwarp_pole(mu_w, fs: float, tau_s: float) -> np.ndarray:
+    """True poles (rad/s) from the poles fitted on the warped axis: ``p = (1 + μ'Δt/2)/(1 −
+    μ'Δt/2)``, ``λ = ln(p)/Δt + 1/τ`` (the lag window's decay removed)."""
+    dt = 1.0 / fs
+    mu_w = np.asarray(mu_w, complex)
+    p = (1 + mu_w * dt / 2) / (1 - mu_w * dt / 2)
+    return np.log(p) / dt + 1.0 / tau_s
+
+
 def output_only_spectra(record, *, references=None, n_lines: int | None = None):
-    """The half-spectra of a record as the FRF set the fit takes.
+    """The half-spectra of a record as the FRF set the fit takes, on the warped axis.
+
+    A sampled correlation ``R_k = Σ_r A_r μ_r^k`` (window included, ``μ = e^{(λ−1/τ)Δt}``)
+    has the half-spectrum ``Δt[R_0/2 + Σ_{k≥1} R_k z^{−k}] = Σ_r A_r (Δt/2)(z + μ_r)/(z − μ_r)``
+    at ``z = e^{jωΔt}``. With the bilinear map ``s' = (2/Δt)(z − 1)/(z + 1) = jω'``,
+    ``ω' = (2/Δt) tan(ωΔt/2)``, each term is exactly ``A'_r/(jω' − μ'_r) − A_r Δt²μ'_r/4``
+    with ``μ'_r = (2/Δt)(μ_r − 1)/(μ_r + 1)`` and ``A'_r = A_r(1 − Δt²μ'_r²/4)``: a receptance
+    with an upper residual, which the LSFD models exactly. On the true axis the same data
+    differ from ``Σ A/(jω − λ)`` by ``(ωΔt)²/12`` (19 % at fs/4) — enough to mix a weak high
+    mode's shape with a strong low one's.
 
     Parameters
     ----------
@@ -67,10 +96,10 @@ def output_only_spectra(record, *, references=None, n_lines: int | None = None):
 
     Returns
     -------
-    FRFSet
-        ``H[ch, ref, f] = (jω + 1/τ)² S⁺``, quantity accelerance, the lag window in
-        ``processing`` as an exponential window, ``meta["output_only"]`` (lines, lags, τ,
-        segments, references).
+    (FRFSet, HalfSpectra)
+        ``H[ch, ref, f'] = S⁺`` as receptance at the warped lines ``f'`` below fs/2 ·
+        0.45, ``meta["output_only"]`` (lines, lags, τ, segments, references); and the
+        half-spectra on the true axis.
     """
     from modaltool.measure.oma import half_spectra
     from modaltool.model.frfset import FRFSet
@@ -82,23 +111,69 @@ def output_only_spectra(record, *, references=None, n_lines: int | None = None):
         while n_lines > 64 and 32 * n_lines > n:  # 2·n_lines lags, 16 segment-lengths' worth
             n_lines //= 2
     hs = half_spectra(record.response, record.fs, refs=refs, n_lines=int(n_lines))
-    w = 2j * np.pi * hs.frequency
-    H = (w + 1.0 / hs.tau_s)[None, None, :] ** 2 * hs.S
+    keep = hs.frequency <= 0.45 * record.fs
     chans = tuple(record.response_channels)
     meta = {"output_only": {"n_lines": int(hs.frequency.size), "max_lag": int(hs.max_lag),
                             "lag_window_tau_s": float(f"{hs.tau_s:.6g}"),
                             "n_segments": int(hs.n_segments),
-                            "references": [chans[i].name for i in refs]}}
+                            "references": [chans[i].name for i in refs],
+                            "frequency_axis": "warped, f' = (fs/pi) tan(pi f/fs)"}}
     processing = ({"step": "output-only half-spectra", "n_lines": int(hs.frequency.size),
-                   "max_lag": int(hs.max_lag), "references": [chans[i].name for i in refs]},
-                  {"step": "window", "exponential_tau_s": float(hs.tau_s),
-                   "applied_to": "output correlations"})
-    return FRFSet(frequency=hs.frequency, H=H, coherence=np.ones(H.shape), outputs=chans,
-                  inputs=tuple(chans[i] for i in refs), quantity="accelerance",
-                  estimator="half-spectrum", n_averages=1, processing=processing,
-                  sample_rate=record.fs, meta=meta)
+                   "max_lag": int(hs.max_lag), "lag_window_tau_s": float(hs.tau_s),
+                   "references": [chans[i].name for i in refs]},)
+    S = hs.S[..., keep]
+    frf = FRFSet(frequency=warp(hs.frequency[keep], record.fs), H=S, coherence=np.ones(S.shape),
+                 outputs=chans, inputs=tuple(chans[i] for i in refs), quantity="receptance",
+                 estimator="half-spectrum", n_averages=1, processing=processing,
+                 sample_rate=None, meta=meta)
+    return frf, hs
 
 
+def _unwarp_model(model, fs, tau, band):
+    """The model fitted on the warped axis, in true frequency and damping: every mode, the
+    candidates, the band and the stabilisation diagram's poles."""
+    from modaltool.model.modal import modal_from_pole
+
+    def true(f_w, z_w):
+        f_w, z_w = np.asarray(f_w, float), np.asarray(z_w, float)
+        wn = 2 * np.pi * f_w
+        mu = -z_w * wn + 1j * wn * np.sqrt(np.clip(1 - z_w ** 2, 0, None))
+        lam = unwarp_pole(mu, fs, tau)
+        return np.abs(lam) / (2 * np.pi), -lam.real / np.abs(lam)
+
+    modes = []
+    for m in model.modes:
+        lam = unwarp_pole(m.pole, fs, tau)
+        fn, z = modal_from_pole(complex(lam))
+        modes.append(m.with_(frequency_hz=fn, damping_ratio=max(z, 0.0)))
+    meta = dict(model.meta)
+    stab = dict(meta.get("stabilisation") or {})
+    for d in [stab] + list(stab.get("sub_bands") or []):
+        if d.get("frequency_hz"):
+            fr, zr = true(d["frequency_hz"], d["damping_ratio"])
+            d["frequency_hz"] = [float(f"{x:.7g}") for x in fr]
+            d["damping_ratio"] = [float(f"{x:.6g}") for x in zr]
+        if d.get("band_hz"):
+            d["band_hz"] = [float(f"{x:.6g}") for x in np.arctan(np.asarray(d["band_hz"])
+                                                                 * np.pi / fs) * fs / np.pi]
+    for c in stab.get("clusters") or []:
+        fr, zr = true([c["frequency_hz"]], [c["damping_ratio"]])
+        c["frequency_hz"], c["damping_ratio"] = float(f"{fr[0]:.7g}"), float(f"{zr[0]:.6g}")
+    stab["selected_hz"] = [float(f"{m.frequency_hz:.7g}") for m in modes]
+    meta["stabilisation"] = stab
+    cands = []
+    for c in meta.get("candidates") or []:
+        fr, zr = true([c["frequency_hz"]], [c["damping_ratio"]])
+        cands.append({**c, "frequency_hz": float(f"{fr[0]:.6g}"),
+                      "damping_ratio": float(f"{zr[0]:.4g}")})
+    if cands:
+        meta["candidates"] = cands
+    fit = dict(meta.get("fit") or {})
+    fit["band_hz"] = [float(band[0]), float(band[1])]
+    fit["fitted_on"] = "half-spectra on the warped axis f' = (fs/pi) tan(pi f/fs)"
+    fit["lag_window_tau_s"] = float(f"{tau:.6g}")
+    meta["fit"] = fit
+    return model.with_(modes=tuple(modes), band=(float(band[0]), float(band[1])), meta=meta)
 def fit_output_only(record, *, references=None, band=None, n_modes: int | None = None,
                     near=None, max_order: int | None = None, n_lines: int | None = None):
     """Modes of a structure from its responses alone (operational pLSCF).
@@ -151,10 +226,19 @@ def fit_output_only(record, *, references=None, band=None, n_modes: int | None =
     """
     from modaltool.fitting.core import fit_modes
 
-    frf = output_only_spectra(record, references=references, n_lines=n_lines)
+    frf, hs = output_only_spectra(record, references=references, n_lines=n_lines)
+    fs = float(record.fs)
+    if band is None:
+        band = (float(hs.frequency[1]), TOP_FRACTION * fs)
+    lo, hi = float(band[0]), float(band[1])
+    if not (0 <= lo < hi <= 0.45 * fs):
+        raise InputError(f"band {lo:g}:{hi:g} Hz: an output-only fit takes a band below "
+                         f"0.45·fs = {0.45 * fs:g} Hz", hint="give a lower --band")
     warnings.warn(UNSCALED_NOTE, DataQualityWarning, stacklevel=2)
-    model = fit_modes(frf, band=band, n_modes=n_modes, near=near, max_order=max_order,
-                      scaled=False)
+    near_w = None if near is None else [float(warp(x, fs)) for x in near]
+    model = fit_modes(frf, band=(float(warp(lo, fs)), float(warp(hi, fs))), n_modes=n_modes,
+                      near=near_w, max_order=max_order, scaled=False)
+    model = _unwarp_model(model, fs, hs.tau_s, (lo, hi))
     meta = dict(model.meta)
     meta["input_kind"] = "output-only"
     meta["output_only"] = frf.meta["output_only"]

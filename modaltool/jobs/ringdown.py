@@ -5,21 +5,24 @@ from pathlib import Path
 
 __all__ = ["ringdown_file", "ringdown_job", "simulate_ringdown_file", "KINDS"]
 
-#: what the fit takes from the record: its free decays, or the FRF from its command
-KINDS = ("ringdown", "command")
+#: what the fit takes from the record: its free decays, the FRF from its command, or (output-only)
+#: the half-spectra of its responses under unmeasured forces
+KINDS = ("ringdown", "command", "output-only")
 
 
 def ringdown_file(path, *, kind: str = "ringdown", band=None, n_modes=None, near=None,
-                  max_order=None, method: str = "lscf", estimator: str = "H1"):
+                  max_order=None, method: str = "lscf", estimator: str = "H1", references=None):
     """Modes of a ring-down record (:func:`~modaltool.io.ringdown.read_ringdown`).
 
     Parameters
     ----------
     path : path-like
-    kind : {"ringdown", "command"}
+    kind : {"ringdown", "command", "output-only"}
         :func:`~modaltool.fitting.ringdown.fit_ringdown` (the free decays; ``band``, ``n_modes``,
-        ``max_order``) or :func:`~modaltool.fitting.ringdown.fit_command` (the FRF from the command;
-        every option of :func:`~modaltool.fitting.fit_modes`, and ``estimator``).
+        ``max_order``), :func:`~modaltool.fitting.ringdown.fit_command` (the FRF from the command;
+        every option of :func:`~modaltool.fitting.fit_modes`, and ``estimator``) or
+        :func:`~modaltool.fitting.oma.fit_output_only` (``band``, ``n_modes``, ``near``,
+        ``max_order``, ``references``: response channel names).
 
     Returns
     -------
@@ -41,7 +44,10 @@ def ringdown_file(path, *, kind: str = "ringdown", band=None, n_modes=None, near
         raise InputError(f"`kind` must be one of {', '.join(KINDS)}, got {kind!r}")
     try:
         rec = read_ringdown(path)
-        if kind == "ringdown":
+        if kind == "output-only":
+            model = _output_only(rec, references, band=band, n_modes=n_modes, near=near,
+                                 max_order=max_order)
+        elif kind == "ringdown":
             if near is not None:
                 raise InputError("--near is not taken by a ring-down fit",
                                  hint="use --band or --n-modes")
@@ -62,9 +68,22 @@ def ringdown_file(path, *, kind: str = "ringdown", band=None, n_modes=None, near
     return model.with_(meta=meta)
 
 
+def _output_only(rec, references, **opts):
+    """:func:`~modaltool.fitting.oma.fit_output_only` of a record; ``--references`` takes
+    response channel names only (there are no inputs)."""
+    from modaltool.errors import InputError
+    from modaltool.fitting.oma import fit_output_only
+
+    if isinstance(references, str):
+        raise InputError(f"--references {references}: an output-only record has responses only",
+                         hint="name the reference response channels, e.g. --references "
+                              + ",".join(c.name for c in rec.response_channels[:2]))
+    return fit_output_only(rec, references=references, **opts)
+
+
 def ringdown_job(path, *, kind: str = "ringdown", out=None, out_dir=None, inputs=(),
                  settings=None, tags=None, band=None, n_modes=None, near=None, max_order=None,
-                 method: str = "lscf", estimator: str = "H1") -> dict:
+                 method: str = "lscf", estimator: str = "H1", references=None) -> dict:
     """One file of ``modaltool fit --ringdown|--command``: fit, write the report (``out`` or
     ``out_dir/<stem>.report.yaml``), return the summary ``fit`` prints (as
     :func:`~modaltool.jobs.fit.fit_job`)."""
@@ -78,7 +97,8 @@ def ringdown_job(path, *, kind: str = "ringdown", out=None, out_dir=None, inputs
     if target is not None:
         check_output_path(target, inputs)
     model = ringdown_file(path, kind=kind, band=band, n_modes=n_modes, near=near,
-                          max_order=max_order, method=method, estimator=estimator)
+                          max_order=max_order, method=method, estimator=estimator,
+                          references=references)
     model = with_run_meta(model, settings, tags)
     if target is not None:
         write_report(model, target, inputs=inputs)

@@ -1,0 +1,161 @@
+"""Output-only modal analysis (issue 25): correlations, half-spectra and the operational pLSCF
+against closed forms and simulated ambient records of known modal models."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from modaltool.errors import DataQualityWarning, InputError
+from modaltool.measure.oma import half_spectra, output_correlations
+from modaltool.model.capture import Channel
+from modaltool.model.modal import mac
+from modaltool.model.record import Record
+
+FS = 128.0
+MODES = [(6.0, 0.02), (14.0, 0.015), (14.6, 0.015), (31.0, 0.02)]  # a close pair at 14/14.6 Hz
+PHI = np.array([[1.0, 0.6, 0.2], [0.3, 1.0, -0.4], [-0.8, 0.2, 1.0], [0.5, -0.7, 0.6]])
+NAMES = ("a:+X", "b:+Y", "c:+Z")
+
+
+def modal_record(n=400_000, seed=0, forces=2, noise=0.0):
+    """Responses ``y = Σ_r φ_r q_r`` of modal coordinates driven through the exact discrete
+    SDOF recursion by white forces at the first ``forces`` channels (modal force φ_r·F)."""
+    from scipy.signal import lfilter
+
+    rng = np.random.default_rng(seed)
+    F = rng.standard_normal((forces, n))
+    dt = 1 / FS
+    y = np.zeros((PHI.shape[1], n))
+    for (f0, z), phi in zip(MODES, PHI, strict=True):
+        wn = 2 * math.pi * f0
+        wd = wn * math.sqrt(1 - z * z)
+        a1, a2 = 2 * math.exp(-z * wn * dt) * math.cos(wd * dt), -math.exp(-2 * z * wn * dt)
+        q = lfilter([1.0], [1.0, -a1, -a2], phi[:forces] @ F)
+        y += np.outer(phi, q)
+    y += noise * y.std(axis=1, keepdims=True) * rng.standard_normal(y.shape)
+    return Record(FS, y, tuple(Channel.from_name(c, "acceleration") for c in NAMES))
+
+
+def test_correlations_are_unbiased_and_linear():
+    rng = np.random.default_rng(0)
+    e = rng.standard_normal(50_000)
+    y = np.vstack([e, 0.5 * np.roll(e, 7)])
+    R, n_seg = output_correlations(y, 10, refs=[0], segment=10_000)
+    assert n_seg == 5
+    assert R[7, 1, 0] == pytest.approx(0.5, abs=0.02)
+    assert R[0, 0, 0] == pytest.approx(1.0, abs=0.02)
+    assert np.all(np.abs(np.delete(R[:, 1, 0], 7)) < 0.03)
+    # one channel against itself is even: the lag-0 value is its variance
+    assert R[0, 1, 0] == pytest.approx(0.0, abs=0.03)
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"max_lag": 0}, "at least 1"),
+    ({"max_lag": 10, "refs": [3]}, "not among"),
+    ({"max_lag": 600}, "too short"),
+])
+def test_correlation_errors(kw, match):
+    with pytest.raises(InputError, match=match):
+        output_correlations(np.ones((2, 1000)), **kw)
+
+
+def test_warped_half_spectrum_is_exactly_continuous_pole_terms():
+    """A sampled correlation R_k = Re(e^{μk}) (μ = (λ − 1/τ)Δt, the lag window included) has
+    the half-spectrum Δt·[1/2 + Σ_{k≥1} R_k z^{−k}]; on the warped axis ω' = (2/Δt)tan(ωΔt/2)
+    it is exactly A'/(jω' − μ') + conj. + a constant (fitting/oma.py)."""
+    from modaltool.fitting.oma import unwarp_pole, warp
+
+    dt, tau = 1 / FS, 3.0
+    lam = complex(-0.02 * 2 * math.pi * 31, 2 * math.pi * 31)
+    mu = lam - 1 / tau
+    k = np.arange(8000)  # e^{Re μ k} is 1e-100 by the last lag
+    R = np.real(np.exp(mu * k * dt))
+    R[0] *= 0.5
+    f = np.linspace(1.0, 50.0, 97)
+    z = np.exp(2j * math.pi * f * dt)
+    S = dt * (R[None, :] * z[:, None] ** (-k[None, :])).sum(axis=1)
+    jw = 2j * math.pi * warp(f, FS)
+    mw = (2 / dt) * (np.exp(mu * dt) - 1) / (np.exp(mu * dt) + 1)
+    A = 0.5 * (1 - dt ** 2 * mw ** 2 / 4)
+    model = (A / (jw - mw) + np.conj(A) / (jw - np.conj(mw))
+             - dt ** 2 / 4 * 0.5 * (mw + np.conj(mw)))
+    np.testing.assert_allclose(S, model, rtol=1e-9, atol=1e-12)
+    # and the plain axis is off by (ωΔt)²/12 near fs/4
+    plain = 0.5 / (2j * math.pi * f - mu / 1) + 0.5 / (2j * math.pi * f - np.conj(mu))
+    assert np.max(np.abs(S - plain) / np.abs(S)) > 0.05
+    # the warped pole maps back to the true one
+    assert abs(unwarp_pole(mw, FS, tau) - lam) < 1e-9 * abs(lam)
+
+
+def test_half_spectra_peak_at_the_modes():
+    rec = modal_record(200_000)
+    hs = half_spectra(rec.response, FS, n_lines=512)
+    assert hs.S.shape == (3, 3, 512) and hs.frequency[-1] == pytest.approx(FS / 2)
+    tr = np.real(np.einsum("iif->f", hs.S))  # Re S⁺ = S/2 ≥ 0: the auto-spectra
+    for f0, _ in (MODES[0], MODES[3]):
+        band = np.abs(hs.frequency - f0) < 2
+        assert abs(hs.frequency[band][np.argmax(tr[band])] - f0) <= 2 * FS / 1024
+
+
+class TestFitOutputOnly:
+    def test_modes_of_a_simulated_ambient_record(self):
+        from modaltool.fitting.oma import fit_output_only
+
+        rec = modal_record(noise=0.05)
+        with pytest.warns(DataQualityWarning, match="unscaled"):
+            m = fit_output_only(rec, band=(2.0, 50.0))
+        got = [x.frequency_hz for x in m.modes]
+        assert len(got) == len(MODES), got
+        for x, (f0, z), phi in zip(m.modes, MODES, PHI, strict=True):
+            assert x.frequency_hz == pytest.approx(f0, rel=0.005)
+            assert x.damping_ratio == pytest.approx(z, rel=0.3)
+            assert x.modal_mass_kg is None
+            assert mac(x.shape, phi) > 0.98
+        assert m.meta["input_kind"] == "output-only"
+        assert m.meta["output_only"]["references"] == list(NAMES)
+        assert m.meta["fit"]["references"]["side"] == "inputs"
+        assert "unscaled" in m.meta["warnings"][0]
+
+    def test_named_references(self):
+        from modaltool.fitting.oma import fit_output_only
+
+        rec = modal_record(200_000)
+        with pytest.warns(DataQualityWarning):
+            m = fit_output_only(rec, references=["a:+X", "c:+Z"], band=(2.0, 50.0))
+        assert m.meta["output_only"]["references"] == ["a:+X", "c:+Z"]
+        with pytest.raises(InputError, match="no response channel named"):
+            fit_output_only(rec, references=["q:+X"])
+        with pytest.raises(InputError, match="twice"):
+            fit_output_only(rec, references=["a:+X", "a:+X"])
+
+    def test_command_line(self, tmp_path):
+        from click.testing import CliRunner
+
+        from modaltool.cli import main
+        from modaltool.io.report import read_report
+        from modaltool.io.ringdown import write_ringdown
+
+        path = tmp_path / "ambient.h5"
+        write_ringdown(modal_record(noise=0.05), path)
+        out = tmp_path / "r.yaml"
+        res = CliRunner().invoke(main, ["fit", "--output-only", str(path), "--band", "2:50",
+                                        "-o", str(out)])
+        assert res.exit_code == 0, res.output
+        rep = read_report(out)
+        assert [round(x.frequency_hz) for x in rep.modes] == [6, 14, 15, 31]
+        assert rep.meta["input_kind"] == "output-only"
+        res = CliRunner().invoke(main, ["fit", "--output-only", str(path), "--band", "2:50",
+                                        "--references", "a:+X,b:+Y", "--json"])
+        assert res.exit_code == 0, res.output
+        assert json.loads(res.stdout)["input_kind"] == "output-only"
+        res = CliRunner().invoke(main, ["fit", "--output-only", str(path), "--references",
+                                        "inputs"])
+        assert res.exit_code == 2 and "responses only" in res.output
+        assert "Traceback" not in res.output
+        res = CliRunner().invoke(main, ["fit", "--ringdown", str(path), "--references", "a:+X"])
+        assert res.exit_code == 2 and "--references takes" in res.output
+        res = CliRunner().invoke(main, ["fit", "--ringdown", "--output-only", str(path)])
+        assert res.exit_code == 2 and "give one of" in res.output
