@@ -159,3 +159,43 @@ class TestFitOutputOnly:
         assert res.exit_code == 2 and "--references takes" in res.output
         res = CliRunner().invoke(main, ["fit", "--ringdown", "--output-only", str(path)])
         assert res.exit_code == 2 and "give one of" in res.output
+
+
+def test_band_kurtosis_tells_a_sinusoid_from_noise():
+    from modaltool.fitting.harmonics import band_kurtosis
+
+    t = np.arange(100_000) / 100.0
+    rng = np.random.default_rng(3)
+    mixed = np.cos(2 * np.pi * 10 * t) + 0.3 * rng.standard_normal(t.size)
+    k = band_kurtosis(np.vstack([np.sin(2 * np.pi * 10 * t), rng.standard_normal(t.size),
+                                 mixed]), 100.0, 10.0, 0.2)
+    assert k[0] == pytest.approx(1.5, abs=0.02)  # a sinusoid's arcsine density
+    assert k[1] == pytest.approx(3.0, abs=0.1)  # Gaussian
+    assert 1.5 < k[2] < 2.0
+    with pytest.raises(InputError, match="not inside"):
+        band_kurtosis(np.ones((1, 100)), 100.0, 60.0, 1.0)
+
+
+def test_a_motor_harmonic_is_listed_not_a_mode():
+    """The same ambient record with a strong sinusoid between two modes: the harmonic is listed
+    under harmonics, the modes are the same."""
+    from modaltool.fitting.oma import fit_output_only
+
+    rec = modal_record(noise=0.05)
+    t = np.arange(rec.response.shape[1]) / FS
+    y = rec.response + 3 * rec.response.std(axis=1, keepdims=True) * np.cos(
+        2 * np.pi * 10.0 * t + np.array([[0.0], [1.0], [2.0]]))
+    rec2 = Record(FS, y, rec.response_channels)
+    import warnings
+
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        m = fit_output_only(rec2, band=(2.0, 50.0))
+    text = [str(w.message) for w in said]
+    assert any("periodic components, not modes" in t and "10 Hz" in t for t in text), text
+    assert not any("10.2" in t for t in text), text  # no frequency of the warped axis
+    assert [round(h["frequency_hz"], 2) for h in m.meta["harmonics"]] == [10.0]
+    assert m.meta["harmonics"][0]["kurtosis"] < 1.7
+    got = [x.frequency_hz for x in m.modes]
+    np.testing.assert_allclose(got, [f for f, _ in MODES], rtol=0.005)
+    assert all(x.extra["kurtosis"] > 2.6 for x in m.modes)

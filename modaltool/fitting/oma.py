@@ -17,6 +17,8 @@ would, with three differences:
 """
 from __future__ import annotations
 
+import math
+import re
 import warnings
 
 import numpy as np
@@ -129,6 +131,29 @@ def output_only_spectra(record, *, references=None, n_lines: int | None = None):
     return frf, hs
 
 
+_HZ = re.compile(r"(?P<nums>\d+(?:\.\d+)?(?:(?:, ?|-|:)\d+(?:\.\d+)?)*)(?P<tail> Hz)")
+_OPT = re.compile(r"(?P<opt>--(?:near|band) )(?P<nums>\d+(?:\.\d+)?(?:[,:]\d+(?:\.\d+)?)*)")
+
+
+def unwarp_text(text: str, fs: float) -> str:
+    """A message of the fit on the warped axis with its frequencies in Hz (numbers before
+    "Hz", lists and ranges of them, and ``--near``/``--band`` values) mapped back to the true
+    axis, ``f = (fs/π)·atan(π f'/fs)``, to the digits they had. A small spacing is almost
+    unchanged by the map (``atan x ≈ x``)."""
+    def one(num: str) -> str:
+        x = float(num)
+        digits = len(num.replace(".", "").lstrip("0")) or 1
+        return f"{fs / math.pi * math.atan(math.pi * x / fs):.{max(digits, 2)}g}"
+
+    def sub(m):
+        parts = re.split(r"(, ?|-|:|,)", m.group("nums"))
+        return ((m.group("opt") if "opt" in m.groupdict() else "")
+                + "".join(p if re.fullmatch(r", ?|-|:|,", p) else one(p) for p in parts)
+                + (m.group("tail") if "tail" in m.groupdict() else ""))
+
+    return _OPT.sub(sub, _HZ.sub(sub, text))
+
+
 def _unwarp_model(model, fs, tau, band):
     """The model fitted on the warped axis, in true frequency and damping: every mode, the
     candidates, the band and the stabilisation diagram's poles."""
@@ -174,6 +199,52 @@ def _unwarp_model(model, fs, tau, band):
     fit["lag_window_tau_s"] = float(f"{tau:.6g}")
     meta["fit"] = fit
     return model.with_(modes=tuple(modes), band=(float(band[0]), float(band[1])), meta=meta)
+def _harmonics(record, model) -> tuple:
+    """Poles that are periodic components, not modes (:mod:`.harmonics`): each mode's
+    strongest channel band-passed to ``f ± max(3ζf, 3 lines of the record)``; kurtosis under
+    :data:`~.harmonics.HARMONIC_KURTOSIS` — a sinusoid, taken out of the modes and listed;
+    under :data:`~.harmonics.MIXED_KURTOSIS` — a harmonic on a mode, both kept and named.
+    Returns the model, the list for ``meta["harmonics"]`` and the warnings."""
+    from modaltool.fitting.harmonics import HARMONIC_KURTOSIS, MIXED_KURTOSIS, band_kurtosis
+
+    y = np.asarray(record.response, float)
+    names = [c.name for c in record.response_channels]
+    kept, found, said = [], [], []
+    for m in model.modes:
+        ch = int(np.argmax(np.abs(np.asarray(m.shape)))) if m.shape is not None else 0
+        hw = 3 * max(m.damping_ratio, 0.0) * m.frequency_hz
+        if not 0 < m.frequency_hz < record.fs / 2:
+            kept.append(m)
+            continue
+        k = float(band_kurtosis(y[ch:ch + 1], record.fs, m.frequency_hz, max(hw, 1e-9))[0])
+        entry = {"frequency_hz": float(f"{m.frequency_hz:.6g}"),
+                 "damping_ratio": float(f"{m.damping_ratio:.4g}"),
+                 "kurtosis": float(f"{k:.3g}"), "channel": names[ch]}
+        if k < HARMONIC_KURTOSIS:
+            found.append({**entry, "with_mode": False})
+            continue
+        if k < MIXED_KURTOSIS:
+            found.append({**entry, "with_mode": True})
+        kept.append(m.with_(extra={**(m.extra or {}), "kurtosis": entry["kurtosis"]}))
+    alone = [h for h in found if not h["with_mode"]]
+    mixed = [h for h in found if h["with_mode"]]
+    if alone:
+        said.append("periodic components, not modes (listed under harmonics:): "
+                    + ", ".join(f"{h['frequency_hz']:.5g} Hz (kurtosis {h['kurtosis']:.2g} of "
+                                f"{h['channel']} band-passed; a sinusoid gives 1.5, a mode 3)"
+                                for h in alone))
+    if mixed:
+        said.append("a harmonic shares the peak of the mode" + ("s" if len(mixed) > 1 else "")
+                    + " at " + ", ".join(f"{h['frequency_hz']:.5g} Hz (kurtosis "
+                                         f"{h['kurtosis']:.2g})" for h in mixed)
+                    + ": both are named; the mode's damping is doubtful")
+    if not alone:
+        return model, found, said
+    stab = dict(model.meta.get("stabilisation") or {})
+    stab["selected_hz"] = [float(f"{m.frequency_hz:.7g}") for m in kept]
+    return model.with_(modes=tuple(kept), meta={**model.meta, "stabilisation": stab}), found, said
+
+
 def fit_output_only(record, *, references=None, band=None, n_modes: int | None = None,
                     near=None, max_order: int | None = None, n_lines: int | None = None):
     """Modes of a structure from its responses alone (operational pLSCF).
@@ -236,10 +307,22 @@ def fit_output_only(record, *, references=None, band=None, n_modes: int | None =
                          f"0.45·fs = {0.45 * fs:g} Hz", hint="give a lower --band")
     warnings.warn(UNSCALED_NOTE, DataQualityWarning, stacklevel=2)
     near_w = None if near is None else [float(warp(x, fs)) for x in near]
-    model = fit_modes(frf, band=(float(warp(lo, fs)), float(warp(hi, fs))), n_modes=n_modes,
-                      near=near_w, max_order=max_order, scaled=False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model = fit_modes(frf, band=(float(warp(lo, fs)), float(warp(hi, fs))),
+                          n_modes=n_modes, near=near_w, max_order=max_order, scaled=False)
+    for w in caught:  # the fit's findings, in true frequencies
+        warnings.warn(w.category(unwarp_text(str(w.message), fs)), stacklevel=2)
     model = _unwarp_model(model, fs, hs.tau_s, (lo, hi))
+    model = model.with_(meta={**model.meta, "warnings": [unwarp_text(t, fs) for t in
+                                                          model.meta.get("warnings", [])]})
+    model, harmonics, said = _harmonics(record, model)
     meta = dict(model.meta)
+    if harmonics:
+        meta["harmonics"] = harmonics
+    for text in said:
+        warnings.warn(text, DataQualityWarning, stacklevel=2)
+        meta["warnings"] = list(meta.get("warnings", [])) + [text]
     meta["input_kind"] = "output-only"
     meta["output_only"] = frf.meta["output_only"]
     meta["warnings"] = [UNSCALED_NOTE] + list(meta.get("warnings", []))
