@@ -199,3 +199,31 @@ def test_a_motor_harmonic_is_listed_not_a_mode():
     got = [x.frequency_hz for x in m.modes]
     np.testing.assert_allclose(got, [f for f, _ in MODES], rtol=0.005)
     assert all(x.extra["kurtosis"] > 2.6 for x in m.modes)
+
+
+def test_jackknife_over_segments():
+    """Leave-one-group-out standard deviations: present for every mode, small against the
+    damping, and the leave-out correlations are the record's without that group."""
+    from modaltool.fitting.oma import fit_output_only
+    from modaltool.measure.oma import leave_out_correlations
+
+    rec = modal_record(noise=0.05)
+    R, n_seg, sums = output_correlations(rec.response, 64, groups=4, segment=50_000)
+    assert sums.n_groups == 4 and n_seg == 8
+    # the full estimate is the count-weighted mean of the groups'
+    np.testing.assert_allclose(sums.acc.sum(0) / sums.count.sum(0)[:, None, None], R)
+    # leaving out a group = the correlations of the segments of the other groups
+    y = rec.response
+    keep = [s for s in range(8) if s % 4 != 1]
+    R_other = sum(output_correlations(y[:, 50_000 * s:50_000 * (s + 1)], 64,
+                                      segment=50_000)[0] for s in keep) / len(keep)
+    np.testing.assert_allclose(leave_out_correlations(sums, 1), R_other, rtol=1e-9)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataQualityWarning)
+        m = fit_output_only(rec, band=(2.0, 50.0))
+    assert m.meta["fit"]["jackknife_groups"] == 6
+    for x in m.modes:
+        assert 0 < x.frequency_std_hz < 0.01 * x.frequency_hz
+        assert 0 < x.damping_std < 0.5 * x.damping_ratio

@@ -29,6 +29,8 @@ __all__ = ["fit_output_only", "output_only_spectra", "DEFAULT_LINES"]
 
 #: lines of the half-spectra by default (lags to twice this)
 DEFAULT_LINES = 1024
+#: the jackknife leaves out one of at most this many groups of the record's segments
+MAX_GROUPS = 10
 
 UNSCALED_NOTE = ("output-only: no force was measured, so the shapes are unscaled and there are "
                  "no modal masses (a hammer or shaker test at one point scales them)")
@@ -98,13 +100,13 @@ def output_only_spectra(record, *, references=None, n_lines: int | None = None):
 
     Returns
     -------
-    (FRFSet, HalfSpectra)
-        ``H[ch, ref, f'] = S⁺`` as receptance at the warped lines ``f'`` below fs/2 ·
-        0.45, ``meta["output_only"]`` (lines, lags, τ, segments, references); and the
-        half-spectra on the true axis.
+    (FRFSet, HalfSpectra, CorrelationSums)
+        ``H[ch, ref, f'] = S⁺`` as receptance at the warped lines ``f'`` below 0.45·fs,
+        ``meta["output_only"]`` (lines, lags, τ, segments, references); the half-spectra on
+        the true axis; and the correlation sums of :data:`MAX_GROUPS` groups of segments (for
+        the jackknife).
     """
-    from modaltool.measure.oma import half_spectra
-    from modaltool.model.frfset import FRFSet
+    from modaltool.measure.oma import output_correlations, spectra_of
 
     refs = _reference_index(record, references)
     n = int(np.asarray(record.response).shape[1])
@@ -112,7 +114,19 @@ def output_only_spectra(record, *, references=None, n_lines: int | None = None):
         n_lines = DEFAULT_LINES
         while n_lines > 64 and 32 * n_lines > n:  # 2·n_lines lags, 16 segment-lengths' worth
             n_lines //= 2
-    hs = half_spectra(record.response, record.fs, refs=refs, n_lines=int(n_lines))
+    if int(n_lines) < 16:
+        raise InputError(f"ask for at least 16 lines, got {n_lines}")
+    R, n_seg, sums = output_correlations(record.response, 2 * int(n_lines), refs=refs,
+                                         groups=MAX_GROUPS)
+    hs = spectra_of(R, record.fs, n_seg, refs)
+    return _as_frf(record, hs), hs, sums
+
+
+def _as_frf(record, hs):
+    """The FRF set of half-spectra ``hs`` on the warped axis (:func:`output_only_spectra`)."""
+    from modaltool.model.frfset import FRFSet
+
+    refs = hs.refs
     keep = hs.frequency <= 0.45 * record.fs
     chans = tuple(record.response_channels)
     meta = {"output_only": {"n_lines": int(hs.frequency.size), "max_lag": int(hs.max_lag),
@@ -124,11 +138,10 @@ def output_only_spectra(record, *, references=None, n_lines: int | None = None):
                    "max_lag": int(hs.max_lag), "lag_window_tau_s": float(hs.tau_s),
                    "references": [chans[i].name for i in refs]},)
     S = hs.S[..., keep]
-    frf = FRFSet(frequency=warp(hs.frequency[keep], record.fs), H=S, coherence=np.ones(S.shape),
-                 outputs=chans, inputs=tuple(chans[i] for i in refs), quantity="receptance",
-                 estimator="half-spectrum", n_averages=1, processing=processing,
-                 sample_rate=None, meta=meta)
-    return frf, hs
+    return FRFSet(frequency=warp(hs.frequency[keep], record.fs), H=S, coherence=np.ones(S.shape),
+                  outputs=chans, inputs=tuple(chans[i] for i in refs), quantity="receptance",
+                  estimator="half-spectrum", n_averages=1, processing=processing,
+                  sample_rate=None, meta=meta)
 
 
 _HZ = re.compile(r"(?P<nums>\d+(?:\.\d+)?(?:(?:, ?|-|:)\d+(?:\.\d+)?)*)(?P<tail> Hz)")
@@ -245,8 +258,59 @@ def _harmonics(record, model) -> tuple:
     return model.with_(modes=tuple(kept), meta={**model.meta, "stabilisation": stab}), found, said
 
 
+def _refit_near(frf, band, poles):
+    """``poles`` refined on ``frf`` (as accelerance) over the lines near them in ``band``
+    (those of the fit's refinement, :func:`.core._near_lines`)."""
+    from modaltool.fitting.core import _near_lines
+    from modaltool.fitting.lsfd import refine_poles
+    from modaltool.fitting.select import noise_weights
+
+    acc = frf.to("accelerance")
+    sel = (acc.frequency >= band[0]) & (acc.frequency <= band[1])
+    f = acc.frequency[sel]
+    Y = acc.H[..., sel].reshape(acc.n_out * acc.n_in, f.size)
+    near = _near_lines(f, poles, "accelerance")
+    wk = noise_weights(f, Y, poles, "accelerance")
+    return refine_poles(f[near], Y[:, near], poles, "accelerance", frf_weights=wk)
+
+
+def _jackknife(record, model, sums, hs, band_w):
+    """Leave-one-group-out standard deviations of each mode's frequency and damping: the
+    correlations without one group of segments (no second pass over the samples), their
+    half-spectra, the poles refined from the fit's (on the warped axis) and mapped back."""
+    from modaltool.fitting.jackknife import jackknife_std
+    from modaltool.measure.oma import leave_out_correlations, spectra_of
+    from modaltool.model.modal import modal_from_pole
+    from modaltool.progress import each
+
+    G = sums.n_groups
+    if G < 3 or not model.modes:
+        return model
+    fs, dt, tau = float(record.fs), 1.0 / float(record.fs), hs.tau_s
+    lam = np.array([m.pole for m in model.modes], complex)
+    p = np.exp((lam - 1.0 / tau) * dt)
+    warped = (2 / dt) * (p - 1) / (p + 1)
+    est = []
+    for g in each(range(G), "fit: jackknife"):
+        hs_g = spectra_of(leave_out_correlations(sums, g), fs, hs.n_segments, hs.refs)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            mu = _refit_near(_as_frf(record, hs_g), band_w, warped)
+        est.append(unwarp_pole(mu, fs, tau))
+    est_poles = np.array(est)
+    modes = []
+    for r, m in enumerate(model.modes):
+        fz = np.array([modal_from_pole(complex(q)) for q in est_poles[:, r]])
+        ok = np.abs(fz[:, 0] - m.frequency_hz) <= 0.02 * m.frequency_hz
+        modes.append(m.with_(frequency_std_hz=jackknife_std(fz[ok, 0]),
+                             damping_std=jackknife_std(fz[ok, 1])) if ok.sum() >= 3 else m)
+    meta = {**model.meta, "fit": {**model.meta.get("fit", {}), "jackknife_groups": G}}
+    return model.with_(modes=tuple(modes), meta=meta)
+
+
 def fit_output_only(record, *, references=None, band=None, n_modes: int | None = None,
-                    near=None, max_order: int | None = None, n_lines: int | None = None):
+                    near=None, max_order: int | None = None, n_lines: int | None = None,
+                    jackknife: bool = True):
     """Modes of a structure from its responses alone (operational pLSCF).
 
     Parameters
@@ -259,6 +323,9 @@ def fit_output_only(record, *, references=None, band=None, n_modes: int | None =
         As :func:`~modaltool.fitting.fit_modes`.
     n_lines : int, optional
         Lines of the half-spectra.
+    jackknife : bool
+        Leave-one-group-out standard deviations of frequency and damping (the record's
+        segments dealt into up to :data:`MAX_GROUPS` groups; at least 3 needed).
 
     Returns
     -------
@@ -297,7 +364,7 @@ def fit_output_only(record, *, references=None, band=None, n_modes: int | None =
     """
     from modaltool.fitting.core import fit_modes
 
-    frf, hs = output_only_spectra(record, references=references, n_lines=n_lines)
+    frf, hs, sums = output_only_spectra(record, references=references, n_lines=n_lines)
     fs = float(record.fs)
     if band is None:
         band = (float(hs.frequency[1]), TOP_FRACTION * fs)
@@ -317,6 +384,8 @@ def fit_output_only(record, *, references=None, band=None, n_modes: int | None =
     model = model.with_(meta={**model.meta, "warnings": [unwarp_text(t, fs) for t in
                                                           model.meta.get("warnings", [])]})
     model, harmonics, said = _harmonics(record, model)
+    if jackknife:
+        model = _jackknife(record, model, sums, hs, (float(warp(lo, fs)), float(warp(hi, fs))))
     meta = dict(model.meta)
     if harmonics:
         meta["harmonics"] = harmonics

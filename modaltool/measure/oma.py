@@ -27,13 +27,15 @@ import numpy as np
 
 from modaltool.errors import InputError
 
-__all__ = ["output_correlations", "half_spectra", "HalfSpectra", "WINDOW_END"]
+__all__ = ["output_correlations", "half_spectra", "HalfSpectra", "WINDOW_END", "spectra_of",
+           "CorrelationSums", "leave_out_correlations"]
 
 #: the exponential lag window falls to this at the last lag
 WINDOW_END = 0.01
 
 
-def output_correlations(y, max_lag: int, *, refs=None, segment: int | None = None) -> tuple:
+def output_correlations(y, max_lag: int, *, refs=None, segment: int | None = None,
+                        groups: int = 0) -> tuple:
     """Unbiased output correlations ``R_k[ch, ref] = mean_t y_ch(t + k) y_ref(t)``.
 
     Parameters
@@ -49,10 +51,15 @@ def output_correlations(y, max_lag: int, *, refs=None, segment: int | None = Non
         zero-padded to twice its length, so products never wrap; lags that cross a segment's
         end are the only ones lost.
 
+    groups : int
+        With ``groups ≥ 2``, also the sums of the segments dealt round-robin into that many
+        groups (a delete-a-group jackknife leaves one out: :func:`leave_out_correlations`).
+
     Returns
     -------
-    (ndarray, int)
-        ``R`` of shape (max_lag + 1, n_ch, n_ref), and the number of segments averaged.
+    (ndarray, int) or (ndarray, int, CorrelationSums)
+        ``R`` of shape (max_lag + 1, n_ch, n_ref), and the number of segments averaged; with
+        ``groups``, the per-group sums as well.
 
     Examples
     --------
@@ -80,17 +87,42 @@ def output_correlations(y, max_lag: int, *, refs=None, segment: int | None = Non
         raise InputError(f"the record ({n} samples) is too short for correlations to lag "
                          f"{max_lag}", hint="record longer, or ask for fewer lines")
     nfft = 1 << int(math.ceil(math.log2(2 * seg)))
-    acc = np.zeros((max_lag + 1, n_ch, len(refs)))
-    count = np.zeros(max_lag + 1)
+    G = max(int(groups), 1)
+    acc = np.zeros((G, max_lag + 1, n_ch, len(refs)))
+    count = np.zeros((G, max_lag + 1))
     n_seg = 0
     for s0 in range(0, n - seg + 1, seg):
         Y = np.fft.rfft(y[:, s0:s0 + seg], nfft, axis=1)
         P = Y[:, None, :] * np.conj(Y[refs])[None, :, :]
         r = np.fft.irfft(P, nfft, axis=2)[..., :max_lag + 1]
-        acc += r.transpose(2, 0, 1)
-        count += seg - np.arange(max_lag + 1)
+        acc[n_seg % G] += r.transpose(2, 0, 1)
+        count[n_seg % G] += seg - np.arange(max_lag + 1)
         n_seg += 1
-    return acc / count[:, None, None], n_seg
+    R = acc.sum(axis=0) / count.sum(axis=0)[:, None, None]
+    if groups >= 2:  # only the groups that got a segment
+        used = min(G, n_seg)
+        return R, n_seg, CorrelationSums(acc[:used], count[:used])
+    return R, n_seg
+
+
+class CorrelationSums:
+    """Per-group sums of lagged products and their counts (:func:`output_correlations`)."""
+
+    __slots__ = ("acc", "count")
+
+    def __init__(self, acc, count):
+        self.acc, self.count = acc, count
+
+    @property
+    def n_groups(self) -> int:
+        """Number of groups."""
+        return int(self.acc.shape[0])
+
+
+def leave_out_correlations(sums: CorrelationSums, group: int) -> np.ndarray:
+    """The correlations of the record without group ``group``'s segments."""
+    keep = np.arange(sums.n_groups) != group
+    return sums.acc[keep].sum(axis=0) / sums.count[keep].sum(axis=0)[:, None, None]
 
 
 class HalfSpectra:
@@ -161,6 +193,16 @@ def half_spectra(y, fs: float, *, refs=None, n_lines: int = 2048,
         raise InputError(f"ask for at least 16 lines, got {n_lines}")
     max_lag = 2 * n_lines
     R, n_seg = output_correlations(y, max_lag, refs=refs, segment=segment)
+    ref_list = list(range(R.shape[2])) if refs is None else [int(r) for r in refs]
+    return spectra_of(R, fs, n_seg, ref_list)
+
+
+def spectra_of(R: np.ndarray, fs: float, n_segments: int, refs) -> HalfSpectra:
+    """The half-spectra of correlations ``R`` (max_lag + 1, n_ch, n_ref) at ``fs`` Hz, with the
+    exponential lag window (:func:`half_spectra`)."""
+    max_lag = R.shape[0] - 1
+    n_seg = n_segments
+    ref_list = list(refs)
     k = np.arange(max_lag + 1)
     tau = max_lag / (fs * math.log(1.0 / WINDOW_END))
     w = np.exp(-k / (fs * tau))
@@ -169,6 +211,5 @@ def half_spectra(y, fs: float, *, refs=None, n_lines: int = 2048,
     nfft = max_lag  # lines k·fs/nfft, k = 1 … n_lines (the last lag, weighted 1 %, left out)
     S = np.fft.rfft(Rw[:nfft], nfft, axis=0)[1:] / fs
     freq = np.arange(1, S.shape[0] + 1) * fs / nfft
-    ref_list = list(range(R.shape[2])) if refs is None else [int(r) for r in refs]
     return HalfSpectra(freq, np.ascontiguousarray(S.transpose(1, 2, 0)), tau, max_lag, n_seg,
                        ref_list)
