@@ -76,7 +76,8 @@ def fit(files, out, out_dir, method, band, n_modes, near, max_order, references,
     band_t, near_l, tags_d = parse_band(band), parse_near(near), parse_tags(tags)
     if ringdown or from_command or output_only:
         if ringdown + from_command + output_only > 1:
-            raise click.UsageError("give one of --ringdown, --command and --output-only")
+            raise click.UsageError("give one of --ringdown, --command and --output-only (not "
+                                   "both together)")
         if stab_csv or plot_dir:
             raise click.UsageError("--stabilisation and --plot take hammer captures or FRF files")
         if references is not None and not output_only:
