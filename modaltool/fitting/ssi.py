@@ -214,7 +214,8 @@ def ssi_from_correlations(R, fs: float, orders, *, block_rows: int | None = None
         Sample rate, Hz.
     orders : sequence of int
         Model orders (number of states: even, two per mode), each ≥ 2 and at most the number of
-        singular values ``min(i·n_ref, (i−1)·n_ch)``.
+        rank the Toeplitz matrix allows, ``min(i·n_ref, (i−1)·n_ch)`` (its singular values, and
+        the rows of the shift equation).
     block_rows : int, optional
         Block rows ``i``; default the most the lags allow, ``n_lag // 2``.
 
@@ -228,7 +229,7 @@ def ssi_from_correlations(R, fs: float, orders, *, block_rows: int | None = None
     ------
     InputError
         Bad shape, too few lags for the block rows, orders odd, below 2 or above the Toeplitz
-        matrix's singular values.
+        matrix's rank.
 
     Examples
     --------
@@ -263,9 +264,9 @@ def ssi_from_correlations(R, fs: float, orders, *, block_rows: int | None = None
                          f"{n_lag - 1}", hint="give more lags or fewer block rows")
     n_sv = min(i * n_ref, (i - 1) * n_ch)
     if max(orders) > n_sv:
-        raise InputError(f"model order {max(orders)} exceeds the {n_sv} singular values of the "
-                         f"Toeplitz matrix ({i} block rows x {n_ch} channels x {n_ref} "
-                         "references)", hint="give more block rows or references, or lower orders")
+        raise InputError(f"model order {max(orders)} exceeds {n_sv}, the rank of the Toeplitz "
+                         f"matrix of {i} block rows x {n_ch} channels x {n_ref} references",
+                         hint="give more block rows or references, or lower orders")
     T = _toeplitz(R, i)
     U, s, _ = np.linalg.svd(T, full_matrices=False)
     nmax = max(orders)
@@ -319,7 +320,7 @@ def ssi_cov(y, fs: float, orders, *, refs=None, block_rows: int | None = None,
     ------
     InputError
         Bad shapes, references or orders; a record shorter than :data:`MIN_RECORD_LAGS` times
-        the longest lag; orders above the Toeplitz matrix's singular values.
+        the longest lag; orders above the Toeplitz matrix's rank.
 
     Warns
     -----
