@@ -128,6 +128,9 @@ def test_exact_correlations_give_the_exact_poles_and_shapes(refs):
     assert np.all(np.diff(po.poles.imag) > 0)
     again = ssi_from_correlations(R, FS_A, [6])[0].poles
     assert np.abs(again - po.poles).max() < 1e-9 * np.abs(lam).min()
+    # above the true order the extra states fit round-off; the true poles stay
+    for over in ssi_from_correlations(R, FS_A, [8, 12], block_rows=20):
+        assert max(np.abs(over.poles - p).min() / abs(p) for p in lam) < 1e-8
 
 
 def test_orders_in_the_order_given_and_lower_order_is_a_subset():
@@ -198,6 +201,15 @@ def test_ssi_cov_block_rows_given_and_mean_removed():
     a = ssi_cov(y, FS_B, [6], block_rows=30)[0].poles
     b = ssi_cov(y + 5.0, FS_B, [6], block_rows=30)[0].poles
     assert a.size == 3 and np.abs(a - b).max() < 1e-6 * np.abs(a).min()
+
+
+def test_docstring_examples():
+    import doctest
+
+    from modaltool.fitting import ssi
+
+    res = doctest.testmod(ssi)
+    assert res.attempted >= 10 and res.failed == 0
 
 
 # ---- (c) error paths ------------------------------------------------------------------------------
