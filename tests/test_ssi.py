@@ -55,6 +55,14 @@ def test_correlations_are_the_linear_unbiased_sum(n, max_lag):
     assert np.abs(R[lags] - want).max() < 1e-12 * scale
 
 
+def test_correlations_demeaned():
+    rng = np.random.default_rng(5)
+    y = rng.standard_normal((2, 10000)) + np.array([[3.0], [-1.0]])
+    R = output_correlations(y, 50.0, max_lag=20, demean=True)
+    yc = y - y.mean(axis=1, keepdims=True)
+    assert np.abs(R - direct(yc, [0, 1], 20)).max() < 1e-12
+
+
 def test_correlations_default_refs_and_one_channel():
     y = np.sin(np.arange(64) * 0.3)
     R = output_correlations(y, 1.0, max_lag=5)

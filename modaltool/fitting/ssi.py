@@ -80,13 +80,14 @@ def _check_refs(refs, n_ch):
     return r.astype(int)
 
 
-def output_correlations(y, fs: float, *, refs=None, max_lag: int) -> np.ndarray:
+def output_correlations(y, fs: float, *, refs=None, max_lag: int,
+                        demean: bool = False) -> np.ndarray:
     """Output correlation matrices ``R_k = E[y(t+k) y_ref(t)ᵀ]``, k = 0 … max_lag.
 
-    The unbiased estimate ``R_k = 1/(n−k) Σ_{t=0}^{n−k−1} y(t+k) y_ref(t)ᵀ`` (no mean removed),
-    computed by FFT over blocks of the record, each transformed with the next one and zero padding
-    so that the correlation is linear, not circular; memory stays a few blocks whatever the
-    record's length.
+    The unbiased estimate ``R_k = 1/(n−k) Σ_{t=0}^{n−k−1} y(t+k) y_ref(t)ᵀ``, computed by FFT over
+    blocks of the record, each transformed with the next one and zero padding so that the
+    correlation is linear, not circular; besides ``y`` the memory is a few blocks whatever the
+    record's length (no copy of the record is made).
 
     Parameters
     ----------
@@ -98,6 +99,8 @@ def output_correlations(y, fs: float, *, refs=None, max_lag: int) -> np.ndarray:
         Indices of the reference channels; default all.
     max_lag : int
         Highest lag, samples (0 ≤ max_lag < n).
+    demean : bool
+        Remove each channel's mean first (the correlations of ``y − ȳ``).
 
     Returns
     -------
@@ -131,16 +134,19 @@ def output_correlations(y, fs: float, *, refs=None, max_lag: int) -> np.ndarray:
     L = min(L, sfft.next_fast_len(n))
     nfft = sfft.next_fast_len(2 * L)
     nb = -(-n // L)
-    # blocks b and b+1 side by side: every y(t+k), t in block b, k ≤ L, is in that pair
-    pad = np.zeros((n_ch, (nb + 1) * L))
-    pad[:, :n] = y
-    blocks = pad.reshape(n_ch, nb + 1, L)
+    mean = y.mean(axis=1, keepdims=True) if demean else np.zeros((n_ch, 1))
     acc = np.zeros((n_ch, r.size, nfft // 2 + 1), complex)
     for b0 in range(0, nb, _BATCH):
         b1 = min(nb, b0 + _BATCH)
-        pair = np.concatenate([blocks[:, b0:b1], blocks[:, b0 + 1:b1 + 1]], axis=2)
+        # blocks b0 … b1 (one past the batch), zero past the record: every y(t+k), t in block b,
+        # k ≤ L, is in the pair of blocks b and b+1
+        seg = np.zeros((n_ch, (b1 - b0 + 1) * L))
+        part = y[:, b0 * L:(b1 + 1) * L]
+        seg[:, :part.shape[1]] = part - mean
+        blocks = seg.reshape(n_ch, b1 - b0 + 1, L)
+        pair = np.concatenate([blocks[:, :-1], blocks[:, 1:]], axis=2)
         Y = sfft.rfft(pair, n=nfft, axis=2)  # (n_ch, nbatch, nf)
-        Yr = np.conj(sfft.rfft(blocks[r, b0:b1], n=nfft, axis=2))  # ref block zero padded
+        Yr = np.conj(sfft.rfft(blocks[r, :-1], n=nfft, axis=2))  # ref block zero padded
         acc += np.einsum("cbf,rbf->crf", Y, Yr)
     c = sfft.irfft(acc, n=nfft, axis=2)[:, :, :max_lag + 1]  # Σ_t y(t+k) y_ref(t)
     c /= (n - np.arange(max_lag + 1))[None, None, :]
@@ -368,6 +374,5 @@ def ssi_cov(y, fs: float, orders, *, refs=None, block_rows: int | None = None,
                          f"with {i} block rows: it needs {MIN_RECORD_LAGS} x {max_lag} lags = "
                          f"{MIN_RECORD_LAGS * max_lag} samples at least",
                          hint="record longer, or give fewer block rows or a higher f_min")
-    y = y - y.mean(axis=1, keepdims=True)
-    R = output_correlations(y, fs, refs=r, max_lag=max_lag)
+    R = output_correlations(y, fs, refs=r, max_lag=max_lag, demean=True)
     return ssi_from_correlations(R, fs, orders, block_rows=i)
