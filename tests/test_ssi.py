@@ -146,6 +146,8 @@ def test_orders_in_the_order_given_and_lower_order_is_a_subset():
     R = exact_correlations(A, C, Sigma, [0, 1], 41)
     per = ssi_from_correlations(R, FS_A, [6, 2, 4], block_rows=20)
     assert [p.order for p in per] == [6, 2, 4]
+    gen = ssi_from_correlations(R, FS_A, (n for n in (6, 2)), block_rows=20)
+    assert [p.order for p in gen] == [6, 2]
     # fewer states than modes: fewer poles (at most n/2 with Im > 0), still shapes over 4 channels
     assert per[1].poles.size <= 1 and per[1].shapes.shape == (per[1].poles.size, 4)
     assert per[2].poles.size <= 2
@@ -251,6 +253,7 @@ def test_correlation_errors(kwargs, match):
     (dict(orders=[]), "even integers ≥ 2"),
     (dict(orders=[4.5]), "even integers ≥ 2"),
     (dict(orders="ab"), "even integers ≥ 2"),
+    (dict(orders=4), "even integers ≥ 2"),
     # min(10·3 singular values, 9·3 rows of the shift equation)
     (dict(orders=[28]), r"order 28 exceeds 27, the rank of the Toeplitz matrix of 10 block rows "
                         r"x 3 channels x 3 references"),

@@ -191,6 +191,7 @@ def ssi_block_rows(fs: float, n_ch: int, n_ref: int, max_order: int,
 
 def _check_orders(orders):
     try:
+        orders = list(orders)
         out = [int(n) for n in orders]
     except (TypeError, ValueError):
         raise InputError(f"SSI orders must be even integers ≥ 2, got {orders!r}") from None
