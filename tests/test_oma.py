@@ -227,3 +227,25 @@ def test_jackknife_over_segments():
     for x in m.modes:
         assert 0 < x.frequency_std_hz < 0.01 * x.frequency_hz
         assert 0 < x.damping_std < 0.5 * x.damping_ratio
+
+
+def test_ssi_cov_and_the_operational_plscf_agree():
+    """The two estimators of issue 25 on one simulated ambient record: SSI-cov's stable
+    clusters (the FRF path's stabilisation and clustering) and the operational pLSCF's modes
+    agree within 0.5 % in frequency and 30 % in damping, mode for mode."""
+    import warnings
+
+    from modaltool.fitting.oma import fit_output_only
+    from modaltool.fitting.ssi import ssi_cov
+    from modaltool.fitting.stabilisation import cluster_poles, stabilisation_diagram
+
+    rec = modal_record(noise=0.05)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataQualityWarning)
+        m = fit_output_only(rec, band=(2.0, 50.0))
+        per = ssi_cov(rec.response, FS, list(range(8, 33, 2)), f_min_hz=2.0)
+    cl = cluster_poles(stabilisation_diagram(per, (2.0, 50.0)))
+    for x in m.modes:
+        near = [c for c in cl if abs(c.frequency_hz - x.frequency_hz) < 0.005 * x.frequency_hz]
+        assert near, (x.frequency_hz, [c.frequency_hz for c in cl])
+        assert near[0].damping_ratio == pytest.approx(x.damping_ratio, rel=0.3)
