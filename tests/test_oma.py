@@ -159,6 +159,13 @@ class TestFitOutputOnly:
         assert res.exit_code == 2 and "--references takes" in res.output
         res = CliRunner().invoke(main, ["fit", "--ringdown", "--output-only", str(path)])
         assert res.exit_code == 2 and "give one of" in res.output
+        res = CliRunner().invoke(main, ["fit", "--output-only", "--ssi", str(path), "--band",
+                                        "2:50", "-o", str(out)])
+        assert res.exit_code == 0, res.output
+        assert read_report(out).meta["fit"]["pole_estimator"] == "SSI-cov"
+        for extra in (["--ringdown"], []):
+            res = CliRunner().invoke(main, ["fit", "--ssi", str(path)] + extra)
+            assert res.exit_code == 2 and "--ssi takes --output-only" in res.output
 
 
 def test_band_kurtosis_tells_a_sinusoid_from_noise():
@@ -249,3 +256,23 @@ def test_ssi_cov_and_the_operational_plscf_agree():
         near = [c for c in cl if abs(c.frequency_hz - x.frequency_hz) < 0.005 * x.frequency_hz]
         assert near, (x.frequency_hz, [c.frequency_hz for c in cl])
         assert near[0].damping_ratio == pytest.approx(x.damping_ratio, rel=0.3)
+
+
+def test_fit_output_only_with_ssi_cov():
+    """--method ssi: SSI-cov's poles through the same stabilisation, clustering, validation and
+    LSFD on the half-spectra give the same modes."""
+    import warnings
+
+    from modaltool.fitting.oma import fit_output_only
+
+    rec = modal_record(noise=0.05)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataQualityWarning)
+        m = fit_output_only(rec, band=(2.0, 50.0), method="ssi", jackknife=False)
+    assert m.meta["fit"]["pole_estimator"] == "SSI-cov"
+    np.testing.assert_allclose([x.frequency_hz for x in m.modes], [f for f, _ in MODES],
+                               rtol=0.005)
+    np.testing.assert_allclose([x.damping_ratio for x in m.modes], [z for _, z in MODES],
+                               rtol=0.3)
+    with pytest.raises(InputError, match="--method lscf or ssi"):
+        fit_output_only(rec, method="rfp")

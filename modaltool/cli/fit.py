@@ -43,6 +43,9 @@ from modaltool.registry import FIT_METHODS
               help="FILE is a record of responses in operation (unmeasured, broadband "
                    "forces): fit the half-spectra of its output correlations (operational "
                    "pLSCF); shapes unscaled, no modal masses.")
+@click.option("--ssi", is_flag=True,
+              help="--output-only: SSI-cov poles (covariance-driven stochastic subspace "
+                   "identification) instead of the operational pLSCF's.")
 @click.option("--command", "from_command", is_flag=True,
               help="FILE is a ring-down record with a command channel: fit the FRF from the "
                    "command to the responses.")
@@ -53,7 +56,7 @@ from modaltool.registry import FIT_METHODS
 @handle_errors
 def fit(files, out, out_dir, method, band, n_modes, near, max_order, references, stab_csv,
         plot_dir, tags,
-        ringdown, output_only, from_command, estimator, exp_window, force_window, keep_all, threshold,
+        ringdown, output_only, ssi, from_command, estimator, exp_window, force_window, keep_all, threshold,
         pretrigger_s, frame_s, holdoff_s, jobs, scheduler, as_json, **layout):
     """Modes of captures or FRF files: frequency, damping, modal mass, shape — automatically.
 
@@ -80,6 +83,8 @@ def fit(files, out, out_dir, method, band, n_modes, near, max_order, references,
                                    "both together)")
         if stab_csv or plot_dir:
             raise click.UsageError("--stabilisation and --plot take hammer captures or FRF files")
+        if ssi and not output_only:
+            raise click.UsageError("--ssi takes --output-only records")
         if references is not None and not output_only:
             raise click.UsageError("--references takes FRF files, captures or --output-only "
                                    "records")
@@ -93,8 +98,11 @@ def fit(files, out, out_dir, method, band, n_modes, near, max_order, references,
                   out=out,
                   out_dir=out_dir, inputs=list(files), settings=_settings(), tags=tags_d,
                   band=band_t, n_modes=n_modes, near=near_l, max_order=max_order,
-                  method=method, estimator=estimator, references=parse_references(references))
+                  method="ssi" if ssi else method, estimator=estimator,
+                  references=parse_references(references))
         return
+    if ssi:
+        raise click.UsageError("--ssi takes --output-only records")
     frf_opts = {"exp_window": parse_exp_window(exp_window), "force_window": force_window,
                 "keep_all": keep_all, "threshold": threshold, "pretrigger_s": pretrigger_s,
                 "frame_s": frame_s, "holdoff_s": holdoff_s}
@@ -114,7 +122,8 @@ def _settings() -> dict:
     skip = {"files", "as_json", "jobs", "scheduler", "out", "out_dir", "stab_csv", "plot_dir"}
     opts, from_config = {}, []
     for name, value in ctx.params.items():
-        if name in skip or (name in ("ringdown", "from_command", "output_only") and not value):
+        if name in skip or (name in ("ringdown", "from_command", "output_only", "ssi")
+                            and not value):
             continue  # the input kind is said by input_kind; a hammer report stays as it was
         opts[name] = list(value) if isinstance(value, tuple) else value
         if ctx.get_parameter_source(name) == click.core.ParameterSource.DEFAULT_MAP:

@@ -699,7 +699,7 @@ def _mode_fit_errors(f, Y, fitted, lam, names):
 
 def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = None,
               near=None, max_order: int | None = None, references=None,
-              scaled: bool = True) -> ModalModel:
+              scaled: bool = True, pole_estimate=None) -> ModalModel:
     """Modes of an FRF set, automatically.
 
     Parameters
@@ -727,6 +727,10 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
         False for spectra that carry no force (the half-spectra of an output-only record,
         :func:`~modaltool.fitting.oma.fit_output_only`): shapes unscaled, modal masses null,
         no driving point looked for.
+    pole_estimate : list of PolesAtOrder, optional
+        Poles per order from another estimator on the set's frequency axis (SSI-cov of an
+        output-only record): the stabilisation diagram and its clusters are made of them in
+        place of the pLSCF's; the validation, refinement and LSFD are the same.
 
     Returns
     -------
@@ -755,9 +759,8 @@ def fit_modes(frf, *, method: str = "lscf", band=None, n_modes: int | None = Non
     inner = (b[0] + margin if b[0] > 0 else 0.0, b[1] - margin)
     spec = frf_model("accelerance", *record_timing(frf), tau_s=window_tau(frf.processing))
     refs, Yp, pcs, est_orders = _pole_rows(method, acc, sel, Y, references, orders)
-    diagram, clusters, sub_diagrams = _multiband_clusters(
-        method, f, Yp, est_orders, inner, shift=_shift(spec), auto_order=max_order_opt is None,
-        pcs=pcs)
+    diagram, clusters, sub_diagrams, est_orders = _diagram(
+        method, f, Yp, est_orders, inner, spec, max_order_opt is None, pcs, pole_estimate)
     shape_idx = _shape_index(n_out, n_in, acc.outputs, acc.inputs)
     lam, report, notes = _select(f, Y, spec, clusters, n_modes=n_modes, near=near,
                                  shape_idx=shape_idx, band=inner, dims=(n_out, n_in), refs=refs)
@@ -877,6 +880,18 @@ def _unexplained_words(f, H, fitted, lam) -> str:
     return (f"CMIF peak{'s' if len(missed) > 1 else ''} at {lst} Hz "
             f"{'are' if len(missed) > 1 else 'is'} not explained by the modes found; "
             f"try --near {lst}, or a --band around {'them' if len(missed) > 1 else 'it'}")
+
+
+def _diagram(method, f, Yp, orders, inner, spec, auto_order, pcs, pole_estimate):
+    """The stabilisation diagram, its clusters (pooled over the sub-bands), the sub-bands'
+    diagrams and the orders: of the pLSCF (or RFP), or of ``pole_estimate`` given."""
+    if pole_estimate is None:
+        d, cl, subs = _multiband_clusters(method, f, Yp, orders, inner, shift=_shift(spec),
+                                          auto_order=auto_order, pcs=pcs)
+        return d, cl, subs, orders
+    d = stabilisation_diagram(pole_estimate, inner, max_damping=MAX_DAMPING,
+                              sigma_shift=_shift(spec))
+    return d, cluster_poles(d), [], [int(po.order) for po in pole_estimate]
 
 
 def _pole_rows(method, acc, sel, Y, references, orders):

@@ -308,9 +308,31 @@ def _jackknife(record, model, sums, hs, band_w):
     return model.with_(modes=tuple(modes), meta=meta)
 
 
+#: the pole estimators of an output-only fit
+OMA_METHODS = ("lscf", "ssi")
+
+
+def _ssi_poles(record, refs, band, fs, tau, max_order):
+    """SSI-cov poles per order (:func:`.ssi.ssi_cov`) on the warped axis of the half-spectra,
+    with the lag window's decay: ``μ = λ − 1/τ``, ``μ' = (2/Δt)(e^{μΔt} − 1)/(e^{μΔt} + 1)``."""
+    from modaltool.fitting.lscf import PolesAtOrder
+    from modaltool.fitting.ssi import ssi_cov
+
+    dt = 1.0 / fs
+    top = int(max_order or 40) // 2 * 2
+    out = []
+    for po in ssi_cov(record.response, fs, list(range(4, top + 1, 2)), refs=refs,
+                      f_min_hz=max(band[0], fs / 2000)):
+        p = np.exp((np.asarray(po.poles, complex) - 1.0 / tau) * dt)
+        mu = (2 / dt) * (p - 1) / (p + 1)
+        keep = mu.imag > 0
+        out.append(PolesAtOrder(po.order, mu[keep], np.asarray(po.shapes)[keep]))
+    return out
+
+
 def fit_output_only(record, *, references=None, band=None, n_modes: int | None = None,
                     near=None, max_order: int | None = None, n_lines: int | None = None,
-                    jackknife: bool = True):
+                    jackknife: bool = True, method: str = "lscf"):
     """Modes of a structure from its responses alone (operational pLSCF).
 
     Parameters
@@ -326,6 +348,10 @@ def fit_output_only(record, *, references=None, band=None, n_modes: int | None =
     jackknife : bool
         Leave-one-group-out standard deviations of frequency and damping (the record's
         segments dealt into up to :data:`MAX_GROUPS` groups; at least 3 needed).
+    method : {"lscf", "ssi"}
+        The pole estimator: the operational pLSCF on the half-spectra, or SSI-cov on the
+        record (:func:`.ssi.ssi_cov`, orders 4 … ``max_order``, default 40); either way the
+        same stabilisation, clustering, validation and LSFD on the half-spectra.
 
     Returns
     -------
@@ -364,6 +390,9 @@ def fit_output_only(record, *, references=None, band=None, n_modes: int | None =
     """
     from modaltool.fitting.core import fit_modes
 
+    if method not in OMA_METHODS:
+        raise InputError(f"an output-only fit takes --method {' or '.join(OMA_METHODS)}, got "
+                         f"{method!r}")
     frf, hs, sums = output_only_spectra(record, references=references, n_lines=n_lines)
     fs = float(record.fs)
     if band is None:
@@ -374,10 +403,13 @@ def fit_output_only(record, *, references=None, band=None, n_modes: int | None =
                          f"0.45·fs = {0.45 * fs:g} Hz", hint="give a lower --band")
     warnings.warn(UNSCALED_NOTE, DataQualityWarning, stacklevel=2)
     near_w = None if near is None else [float(warp(x, fs)) for x in near]
+    poles = (None if method == "lscf"
+             else _ssi_poles(record, hs.refs, (lo, hi), fs, hs.tau_s, max_order))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         model = fit_modes(frf, band=(float(warp(lo, fs)), float(warp(hi, fs))),
-                          n_modes=n_modes, near=near_w, max_order=max_order, scaled=False)
+                          n_modes=n_modes, near=near_w, max_order=max_order, scaled=False,
+                          pole_estimate=poles)
     for w in caught:  # the fit's findings, in true frequencies
         warnings.warn(w.category(unwarp_text(str(w.message), fs)), stacklevel=2)
     model = _unwarp_model(model, fs, hs.tau_s, (lo, hi))
@@ -394,5 +426,7 @@ def fit_output_only(record, *, references=None, band=None, n_modes: int | None =
         meta["warnings"] = list(meta.get("warnings", [])) + [text]
     meta["input_kind"] = "output-only"
     meta["output_only"] = frf.meta["output_only"]
+    meta["fit"] = {**meta.get("fit", {}), "pole_estimator": "SSI-cov" if method == "ssi"
+                   else "operational pLSCF"}
     meta["warnings"] = [UNSCALED_NOTE] + list(meta.get("warnings", []))
     return model.with_(meta=meta)

@@ -22,7 +22,7 @@ def ringdown_file(path, *, kind: str = "ringdown", band=None, n_modes=None, near
         ``max_order``), :func:`~modaltool.fitting.ringdown.fit_command` (the FRF from the command;
         every option of :func:`~modaltool.fitting.fit_modes`, and ``estimator``) or
         :func:`~modaltool.fitting.oma.fit_output_only` (``band``, ``n_modes``, ``near``,
-        ``max_order``, ``references``: response channel names).
+        ``max_order``, ``references``: response channel names; ``method`` "lscf" or "ssi").
 
     Returns
     -------
@@ -46,7 +46,7 @@ def ringdown_file(path, *, kind: str = "ringdown", band=None, n_modes=None, near
         rec = read_ringdown(path)
         if kind == "output-only":
             model = _output_only(rec, references, band=band, n_modes=n_modes, near=near,
-                                 max_order=max_order)
+                                 max_order=max_order, method=method)
         elif kind == "ringdown":
             if near is not None:
                 raise InputError("--near is not taken by a ring-down fit",
