@@ -75,6 +75,15 @@ def info(files, scheduler, as_json, **opts):
                        f"(df {d['df_hz']:.4g} Hz); min coherence {d['min_coherence']:.3f}")
             click.echo(f"  outputs: {', '.join(d['outputs'])}; inputs: {', '.join(d['inputs'])}")
             continue
+        if d["kind"] == "record":  # responses only: a ring-down or ambient record
+            what = f", simulated {d['simulated']}" if d["simulated"] else ""
+            click.echo(f"{d['file']}: record of responses (no force){what}, "
+                       f"{d['sample_rate_hz']:g} Hz, {d['duration_s']:.6g} s "
+                       f"({d['n_samples']} samples)")
+            click.echo("  response " + ", ".join(f"{c['name']} [{c['unit']}]"
+                                                 for c in d["channels"])
+                       + ("" if d["command"] is None else f"; command {d['command']}"))
+            continue
         if d["kind"] == "multi_input_capture":  # several force channels, one record
             click.echo(f"{d['file']}: capture with {len(d['forces'])} force channels, "
                        f"{d['sample_rate_hz']:g} Hz, {d['duration_s']:.6g} s ({d['n_samples']} "
@@ -226,25 +235,63 @@ def frf(files, out, out_dir, form, merge, estimator, exp_window, force_window, k
 @click.option("--shakers", metavar="CH,CH",
               help="Instead: a random-excitation test with a shaker at each of these output "
                    "channels (comma-separated, e.g. tcp:+X,tcp:+Y), all driven at once.")
-@click.option("--duration", "duration_s", type=float, default=300.0, show_default=True,
-              metavar="S", help="--shakers: record length, s.")
+@click.option("--duration", "duration_s", type=float, metavar="S",
+              help="--shakers, --ambient: record length, s [default: 300, 600].")
 @click.option("--drive-rms", type=float, default=10.0, show_default=True, metavar="N",
               help="--shakers: RMS force of each shaker, N.")
 @click.option("--drive-coherence", type=float, default=0.36, show_default=True,
               help="--shakers: coherence between the first drive and each other one, 0 to <1.")
+@click.option("--ambient", is_flag=True,
+              help="Instead: an ambient (operational) record, the responses to independent "
+                   "random forces at the model's channels; no force recorded.")
+@click.option("--force-rms", type=float, default=1.0, show_default=True, metavar="N",
+              help="--ambient: RMS of each random force, N.")
+@click.option("--forces", "n_forces", type=int, metavar="N",
+              help="--ambient: forces at the first N channels (default all).")
+@click.option("--colour", default="white", show_default=True, metavar="white|pink|lowpass:FC",
+              help="--ambient: spectrum of the forces (lowpass:FC a first-order low-pass, Hz).")
+@click.option("--harmonic", metavar="F_HZ:AMP",
+              help="--ambient: add a sinusoid of F_HZ Hz and peak AMP m/s² to every channel "
+                   "(a motor order).")
 @json_option
 @handle_errors
-def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force, noise_response,
-             double_hit, overload, hit, seed, ringdown, profile, n_moves, distance_m, move_s,
-             payload_kg, rest_s, no_command, shakers, duration_s, drive_rms, drive_coherence,
-             as_json):
+@click.pass_context
+def simulate(ctx, model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force,
+             noise_response, double_hit, overload, hit, seed, ringdown, profile, n_moves,
+             distance_m, move_s, payload_kg, rest_s, no_command, shakers, duration_s, drive_rms,
+             drive_coherence, ambient, force_rms, n_forces, colour, harmonic, as_json):
     """A synthetic bump test of the modal model in MODEL (a modal report), written to OUT.
 
     `simulate` and `fit` are inverses: `modaltool fit OUT` recovers MODEL; with --ringdown,
     `modaltool fit --ringdown OUT` (or --command) does. With --shakers, a test of several
-    shakers at once (`modaltool frf OUT` gives the multi-input FRFs).
+    shakers at once (`modaltool frf OUT` gives the multi-input FRFs). With --ambient, the
+    responses in operation (`modaltool plot fdd OUT` is their quick look).
     """
     from modaltool.jobs.measure import simulate_file
+
+    _refuse_foreign_options(ctx, "ambient" if ambient else "ringdown" if ringdown else
+                            "shakers" if shakers is not None else "hits")
+    if ambient:
+        from modaltool.jobs.ambient import simulate_ambient_file
+
+        rec = simulate_ambient_file(model, out, fs=fs, duration_s=duration_s or 600.0,
+                                    n_forces=n_forces, force_rms=force_rms, colour=colour,
+                                    noise_response=noise_response,
+                                    harmonic=_harmonic(harmonic), seed=seed)
+        sim = rec.meta["simulated"]
+        summary = {"model": str(model), "output": str(out), "sample_rate_hz": rec.fs,
+                   "duration_s": rec.duration, "forces": sim["forces"], "colour": sim["colour"],
+                   "harmonic": sim["harmonic"],
+                   "channels": [c.name for c in rec.response_channels]}
+        if as_json:
+            echo_json(summary)
+        else:
+            h = sim["harmonic"]
+            click.echo(f"wrote {out}: ambient, {rec.duration:.6g} s at {rec.fs:g} Hz, "
+                       f"{len(sim['forces'])} {sim['colour']} force(s) at "
+                       f"{', '.join(sim['forces'])}, response {', '.join(summary['channels'])}"
+                       + ("" if h is None else f", harmonic {h['frequency_hz']:g} Hz"))
+        return
 
     if shakers is not None:
         from modaltool.jobs.measure import simulate_shakers_file
@@ -254,7 +301,8 @@ def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force,
                                    "at their own channels")
 
         names = [s.strip() for s in shakers.split(",") if s.strip()]
-        cap = simulate_shakers_file(model, out, shakers=names, fs=fs, duration_s=duration_s,
+        cap = simulate_shakers_file(model, out, shakers=names, fs=fs,
+                                    duration_s=duration_s or 300.0,
                                     drive_rms=drive_rms, drive_coherence=drive_coherence,
                                     noise_force=noise_force, noise_response=noise_response,
                                     seed=seed)
@@ -304,6 +352,54 @@ def simulate(model, out, n_hits, fs, frame_s, pulse_ms, peak_force, noise_force,
     else:
         click.echo(f"wrote {out}: {n_hits} hits, {cap.duration:.6g} s at {cap.fs:g} Hz, "
                    f"force {cap.force_channel.name}, response {', '.join(summary['channels'])}")
+
+
+#: the options of each kind of simulation (beside -o, --fs, --noise-response, --seed, --json)
+_SIM_OPTIONS = {
+    "hits": ("n_hits", "frame_s", "pulse_ms", "peak_force", "noise_force", "double_hit",
+             "overload", "hit"),
+    "ringdown": ("ringdown", "profile", "n_moves", "distance_m", "move_s", "payload_kg",
+                 "rest_s", "no_command"),
+    "shakers": ("shakers", "duration_s", "drive_rms", "drive_coherence", "noise_force"),
+    "ambient": ("ambient", "duration_s", "force_rms", "n_forces", "colour", "harmonic"),
+}
+
+
+def _refuse_foreign_options(ctx, kind) -> None:
+    """Refuse, in one line, an option given on the command line that belongs to another kind
+    of simulation: with --ambient, any option of a hammer test, --ringdown or --shakers;
+    without it, an option only --ambient takes. (The older kinds keep their own checks.)"""
+    from click.core import ParameterSource
+
+    ambient_only = set(_SIM_OPTIONS["ambient"]) - {"duration_s"}
+    for p in ctx.command.params:
+        if ctx.get_parameter_source(p.name) != ParameterSource.COMMANDLINE:
+            continue
+        if kind == "ambient" and p.name in ("ringdown", "shakers"):
+            raise click.UsageError(f"give --ambient or {p.opts[0]}, not both")
+        if kind == "ambient" and p.name not in _SIM_OPTIONS["ambient"]:
+            owners = [k for k, names in _SIM_OPTIONS.items() if p.name in names]
+            if owners:
+                raise click.UsageError(
+                    f"{p.opts[0]} does not go with --ambient: it is an option of "
+                    + " or ".join("a hammer test" if k == "hits" else f"--{k}" for k in owners))
+        elif kind != "ambient" and p.name in ambient_only:
+            raise click.UsageError(f"{p.opts[0]} is an option of --ambient; add --ambient or "
+                                   "leave it out")
+
+
+def _harmonic(text):
+    """``F_HZ:AMP`` -> ``(f_hz, amplitude)``, or None."""
+    if text is None:
+        return None
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return float(parts[0]), float(parts[1])
+    except ValueError:
+        raise click.UsageError(f"--harmonic {text!r}: give F_HZ:AMP, e.g. 18:0.05 (Hz, m/s² "
+                               "peak)") from None
 
 
 def _convert_status(d) -> str:

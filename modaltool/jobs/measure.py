@@ -79,6 +79,8 @@ def describe(path, **opts) -> dict:
         return out
     if is_multi_input(path, bool(opts.get("allow_external"))):
         return _describe_multi(path, opts)
+    if _is_record(path):
+        return _describe_record(path)
     cap = read_capture(path, **read_options(opts))
     trig = trigger_options(opts)
     try:
@@ -266,6 +268,42 @@ def simulate_shakers_file(model_path, out, **opts):
 
     return simulated_file("simulate_shakers_file", simulate_shakers, save_capture, model_path,
                           out, opts)
+
+
+def _is_record(path) -> bool:
+    """True for an HDF5 record of responses without force (``kind = "ringdown"``, what
+    :func:`~modaltool.io.ringdown.write_ringdown` writes: ring-down and ambient records)."""
+    from modaltool.io import detect_format
+
+    if detect_format(path).name != "hdf5":
+        return False
+    import h5py
+
+    from modaltool.urls import local_copy
+
+    with local_copy(path) as local, h5py.File(local, "r") as f:
+        kind = f.attrs.get("kind")
+        kind = kind.decode() if isinstance(kind, bytes) else kind
+        return kind == "ringdown" and "force" not in f
+
+
+def _describe_record(path) -> dict:
+    """What ``info`` says of a record of responses: rate, length, channels, the command and
+    what the simulation (if any) was."""
+    from modaltool.io.ringdown import read_ringdown
+    from modaltool.urls import local_copy
+
+    with local_copy(path) as local:
+        rec = read_ringdown(local)
+    sim = rec.meta.get("simulated") or {}
+    return {"file": str(path), "kind": "record", "sample_rate_hz": rec.fs,
+            "duration_s": rec.duration, "n_samples": rec.n_samples,
+            "channels": [{"name": c.name, "quantity": c.quantity,  # read in SI
+                          "unit": {"velocity": "m/s", "displacement": "m"}.get(c.quantity,
+                                                                              "m/s^2")}
+                         for c in rec.response_channels],
+            "command": None if rec.command is None else rec.command_channel.name,
+            "simulated": sim.get("kind")}
 
 
 def simulated_file(name: str, simulate, write, model_path, out, opts: dict):

@@ -1,0 +1,38 @@
+"""Output-only records: ``modaltool simulate --ambient`` and the FDD quick look of
+``modaltool plot fdd`` for one file."""
+from __future__ import annotations
+
+__all__ = ["simulate_ambient_file", "fdd_file"]
+
+
+def simulate_ambient_file(model_path, out, **opts):
+    """``modaltool simulate --ambient``: read a modal model (a report), simulate its responses
+    to random forces (:func:`~modaltool.measure.synth_ambient.simulate_ambient`, whose options
+    ``opts`` are), write the responses-only record (``.h5`` or ``.csv``, the ring-down record
+    format of :mod:`modaltool.io.ringdown`, no command).
+
+    Returns
+    -------
+    Record
+    """
+    from modaltool.io.ringdown import write_ringdown
+    from modaltool.jobs.measure import simulated_file
+    from modaltool.measure.synth_ambient import simulate_ambient
+
+    return simulated_file("simulate_ambient_file", simulate_ambient, write_ringdown, model_path,
+                          out, opts)
+
+
+def fdd_file(path, **opts) -> dict:
+    """:func:`~modaltool.measure.fdd.fdd_quick_look` of a record of responses
+    (:func:`~modaltool.io.ringdown.read_ringdown`: a ring-down or ambient record, or a
+    capture whose force is ignored); ``opts`` are its options. Errors name the file."""
+    from modaltool.errors import ModaltoolError
+    from modaltool.io.ringdown import read_ringdown
+    from modaltool.measure.fdd import fdd_quick_look
+
+    try:
+        return fdd_quick_look(read_ringdown(path), **opts)
+    except ModaltoolError as exc:
+        exc.with_file(path)
+        raise
