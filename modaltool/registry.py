@@ -190,5 +190,6 @@ for _name, _module, _func, _help in (
         ("mac", "compare", "plot_mac", "MAC matrix of two reports (or one: AutoMAC)"),
         ("trend", "compare", "plot_trend", "the modes over a series of reports"),
         ("schedule", "compare", "plot_schedule", "a shaper schedule over a tag"),
-        ("shape", "shape", "plot_shapes", "mode shapes over a test geometry")):
+        ("shape", "shape", "plot_shapes", "mode shapes over a test geometry"),
+        ("fdd", "oma", "plot_fdd", "FDD singular values of a record of responses, EFDD peaks")):
     FIGURES.add(_name, help=_help, target=f"modaltool.plots.{_module}:{_func}", function=_func)

@@ -26,7 +26,7 @@ def _figures_epilog() -> str:
 
 @click.group(context_settings=CONTEXT, epilog=_figures_epilog())
 def plot():
-    """Figures: hits, FRFs, fit overlay, stabilisation diagram, shaper, TMD, stability lobes.
+    """Figures: hits, FRFs, fit overlay, stabilisation diagram, shaper, TMD, stability lobes, FDD.
 
     \b
     The format follows the suffix of -o (.png, .svg, .pdf); --dpi and --size WxH (inches).
@@ -35,6 +35,7 @@ def plot():
       modaltool plot fit report.yaml --data bump.h5 -o overlay.png
       modaltool plot stabilisation report.yaml --data bump.h5 -o stab.svg
       modaltool plot shaper report.yaml --zv --zvd --ei -o shaper.png
+      modaltool plot fdd ambient.h5 -o fdd.png
     """
 
 
@@ -235,6 +236,53 @@ def plot_tmd_cmd(report, out, dpi, size, masses, ratios, methods, mode, modal_ma
             designs.append(design_tmd(model, mass_ratio=r, method=method, mode=mode,
                                       modal_mass_kg=modal_mass, name=report))
     save_plot(plot_tmd(designs), out, dpi, size, [report], as_json, "tmd")
+
+
+@plot.command("fdd")
+@click.argument("record", type=click.Path(dir_okay=False))
+@figure_options
+@click.option("--band", metavar="FMIN:FMAX", help="Frequency range, Hz (default all lines).")
+@click.option("--segment", "nperseg", type=int, metavar="N",
+              help="Welch segment length, samples (default: the longest power of two giving "
+                   "at least 64 segments).")
+@click.option("--peak", "peaks", type=float, multiple=True, metavar="HZ",
+              help="Fit EFDD at this peak (repeatable; default the peaks found).")
+@click.option("--prominence", "prominence_db", type=float, default=6.0, show_default=True,
+              metavar="DB", help="A peak found stands this far above its surroundings.")
+@click.option("--mac", "mac_threshold", type=float, default=0.8, show_default=True,
+              help="The SDOF bell: lines whose first singular vector has MAC above this with "
+                   "the peak's.")
+@json_option
+@handle_errors
+def plot_fdd_cmd(record, out, dpi, size, band, nperseg, peaks, prominence_db, mac_threshold,
+                 as_json):
+    """FDD quick look of a record of responses (ambient, ring-down, or a capture's responses):
+    the singular values of the output spectral matrix, each peak's EFDD frequency and damping."""
+    from modaltool.atomic import check_output_path
+    from modaltool.jobs.ambient import fdd_file
+    from modaltool.plots import plot_fdd
+
+    check_output_path(out, [record])
+    res = fdd_file(record, nperseg=nperseg, band=parse_band(band), peaks=list(peaks) or None,
+                   prominence_db=prominence_db, mac_threshold=mac_threshold)
+    fig = plot_fdd(res)
+    if as_json:
+        from modaltool.plots import save_figure
+
+        save_figure(fig, out, dpi=dpi, size=size, inputs=[record])
+        echo_json({"output": str(out), "figure": "fdd", "inputs": [str(record)],
+                   "df_hz": res["df_hz"], "n_segments": res["n_segments"],
+                   "peaks": [{k: m[k] for k in ("peak_hz", "frequency_hz", "damping_ratio",
+                                                "bell_hz", "n_lines", "error") if k in m}
+                             for m in res["modes"]]})
+        return
+    save_plot(fig, out, dpi, size, [record], False, "fdd")
+    for m in res["modes"]:
+        if "error" in m:
+            click.echo(f"  peak {m['peak_hz']:.4g} Hz: no EFDD ({m['error']})")
+        else:
+            click.echo(f"  peak {m['peak_hz']:.4g} Hz: f {m['frequency_hz']:.4g} Hz, "
+                       f"zeta {100 * m['damping_ratio']:.3g} % ({m['n_lines']} lines)")
 
 
 @plot.command("lobes")

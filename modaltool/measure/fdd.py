@@ -24,9 +24,9 @@ __all__ = ["spectral_matrix", "fdd", "efdd", "fdd_peaks", "fdd_quick_look"]
 
 
 def _default_nperseg(n, fs):
-    """A segment of 2**k samples: the longest with at least 16 segments (50 % overlap),
-    at most 2**16."""
-    seg = 2 ** int(math.floor(math.log2(max(n * 2 / 17, 64))))
+    """A segment of 2**k samples: the longest with at least 64 segments (50 % overlap),
+    at most 2**16 (and at least 64 samples)."""
+    seg = 2 ** int(math.floor(math.log2(max(n * 2 / 65, 64))))
     return int(min(seg, 2 ** 16))
 
 
@@ -40,7 +40,7 @@ def spectral_matrix(y, fs: float, *, nperseg: int | None = None):
     fs : float
         Sample rate, Hz.
     nperseg : int, optional
-        Samples per segment (default: the longest power of two giving ≥ 16 segments).
+        Samples per segment (default: the longest power of two giving ≥ 64 segments).
 
     Returns
     -------
