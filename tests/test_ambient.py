@@ -224,8 +224,8 @@ def test_efdd_frequency_and_damping_of_well_separated_modes(quick_xy, xy, kr16):
 
 def test_efdd_of_a_close_pair_is_refused_not_guessed(quick_xy):
     # the first singular vector flips between the X and the Y mode: no bell to fit
-    with pytest.raises(InputError, match="the bell at .* spans"):
-        efdd(quick_xy, 20.0, mac_threshold=0.99)
+    with pytest.raises(InputError, match="the bell at .* spans .* a close pair"):
+        efdd(quick_xy, 20.0)
     look_modes = [efdd(quick_xy, 12.0)]
     assert look_modes[0]["n_lines"] >= 3
 
@@ -238,3 +238,123 @@ def test_efdd_and_fdd_refusals(quick_xy, xy):
         fdd(rec, band=(50.0, 10.0))
     with pytest.raises(InputError, match="holds 1 lines"):
         fdd(rec, nperseg=256, band=(10.0, 10.5))
+
+
+# ---- the CLI: simulate --ambient, info, plot fdd ----------------------------------------------
+
+def run(args):
+    from click.testing import CliRunner
+
+    from modaltool.cli import main
+
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def ambient_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("amb") / "ambient.h5"
+    res = run(["simulate", XY, "--ambient", "-o", path, "--duration", "300", "--fs", "256",
+               "--harmonic", "16:0.05", "--noise-response", "0.001", "--force-rms", "2",
+               "--seed", "3"])
+    assert res.exit_code == 0, res.output
+    assert "ambient, 300 s at 256 Hz" in res.output and "harmonic 16 Hz" in res.output
+    return path
+
+
+def test_simulate_ambient_file_round_trips(ambient_file, xy):
+    from modaltool.io.ringdown import read_ringdown
+
+    rec = read_ringdown(ambient_file)
+    want = simulate_ambient(xy, fs=256.0, duration_s=300.0, harmonic=(16.0, 0.05),
+                            noise_response=0.001, force_rms=2.0, seed=3)
+    assert rec.command is None and rec.fs == 256.0
+    assert np.array_equal(rec.response, want.response)
+    assert rec.meta["simulated"]["kind"] == "ambient"
+    assert rec.meta["simulated"]["harmonic"]["frequency_hz"] == 16.0
+
+
+def test_simulate_ambient_csv_and_json(tmp_path):
+    import json
+
+    from modaltool.io.ringdown import read_ringdown
+
+    out = tmp_path / "a.csv"
+    res = run(["simulate", XY, "--ambient", "-o", out, "--duration", "10", "--fs", "256",
+               "--forces", "2", "--colour", "pink", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    assert d["forces"] == ["tcp:+X", "tcp:+Y"] and d["colour"] == "pink"
+    assert read_ringdown(out).response.shape == (3, 2560)
+
+
+def test_info_reads_the_ambient_record(ambient_file):
+    res = run(["info", ambient_file])
+    assert res.exit_code == 0, res.output
+    assert "record of responses (no force), simulated ambient, 256 Hz, 300 s" in res.output
+    assert "tcp:+X [m/s^2], tcp:+Y [m/s^2], tcp:+Z [m/s^2]" in res.output
+
+
+@pytest.mark.parametrize("extra, msg", [
+    (["--ringdown"], "give --ambient or --ringdown, not both"),
+    (["--shakers", "tcp:+X"], "give --ambient or --shakers, not both"),
+    (["--hit", "tcp:+Y"], "--hit does not go with --ambient"),
+    (["--hits", "3"], "--hits does not go with --ambient"),
+    (["--harmonic", "16"], "--harmonic '16': give F_HZ:AMP"),
+    (["--harmonic", "600:1"], "not between 0 and the Nyquist"),
+    (["--colour", "blue"], "`colour` must be white, pink or lowpass"),
+    (["--forces", "7"], "`n_forces` must be an integer from 1 to 3"),
+])
+def test_simulate_ambient_refusals(tmp_path, extra, msg):
+    out = tmp_path / "x.h5"
+    res = run(["simulate", XY, "--ambient", "-o", out, "--duration", "10", *extra])
+    assert res.exit_code == 2, res.output
+    assert msg in res.output and "Traceback" not in res.output
+    assert [ln for ln in res.output.splitlines() if ln.startswith("Error")] == \
+        [next(ln for ln in res.output.splitlines() if msg in ln)]
+    assert not out.exists()
+
+
+def test_ambient_options_need_ambient(tmp_path):
+    res = run(["simulate", XY, "-o", tmp_path / "x.h5", "--harmonic", "16:0.1"])
+    assert res.exit_code == 2 and "--harmonic is an option of --ambient" in res.output
+
+
+def test_plot_fdd(ambient_file, tmp_path):
+    import json
+
+    out = tmp_path / "fdd.png"
+    res = run(["plot", "fdd", ambient_file, "-o", out, "--band", "2:100"])
+    assert res.exit_code == 0, res.output
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the 12 and 47 Hz modes named with their EFDD f; the close pair refused; the harmonic seen
+    assert re.search(r"peak 1[12](\.\d+)? Hz: f 12\.0\d Hz", res.output), res.output
+    assert re.search(r"f 4[67]\.\d+ Hz", res.output)
+    # the sinusoid and the close pair: bells no wider than the window, no EFDD
+    assert re.search(r"peak 16 Hz: no EFDD \(the bell at 16 Hz spans [1-4] line", res.output)
+    assert re.search(r"peak 20(\.\d+)? Hz: no EFDD", res.output), res.output
+    res = run(["plot", "fdd", ambient_file, "-o", tmp_path / "f.svg", "--peak", "47",
+               "--segment", "2048", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    assert d["df_hz"] == 0.125 and len(d["peaks"]) == 1
+    assert d["peaks"][0]["frequency_hz"] == pytest.approx(47.0, rel=0.005)
+    assert d["peaks"][0]["damping_ratio"] == pytest.approx(0.015, rel=0.3)
+
+
+def test_plot_fdd_refusals(ambient_file, tmp_path):
+    res = run(["plot", "fdd", tmp_path / "none.h5", "-o", tmp_path / "f.png"])
+    assert res.exit_code == 2 and "does not exist" in res.output
+    res = run(["plot", "fdd", ambient_file, "-o", tmp_path / "f.png", "--segment", "10000000"])
+    assert res.exit_code == 2 and "longer than the record" in res.output
+    assert "ambient.h5" in res.output and not (tmp_path / "f.png").exists()
+    res = run(["plot", "fdd", ambient_file, "-o", ambient_file])
+    assert res.exit_code == 2
+
+
+def test_plot_fdd_figure_without_fitted_peaks(quick_xy):
+    from modaltool.plots import plot_fdd
+
+    fig = plot_fdd(dict(quick_xy, modes=[{"peak_hz": 20.0, "error": "no bell"}]))
+    assert len(fig.axes) == 1
+    fig = plot_fdd(dict(quick_xy, modes=[efdd(quick_xy, 12.0)]))
+    assert len(fig.axes) == 2 and "FDD of 3 channels" in fig.axes[0].get_title()

@@ -20,7 +20,10 @@ import numpy as np
 
 from modaltool.errors import InputError
 
-__all__ = ["spectral_matrix", "fdd", "efdd", "fdd_peaks", "fdd_quick_look"]
+__all__ = ["spectral_matrix", "fdd", "efdd", "fdd_peaks", "fdd_quick_look", "MIN_BELL_LINES"]
+
+#: a bell must span more lines than the Hann window's main lobe (4 lines) to be a mode's
+MIN_BELL_LINES = 5
 
 
 def _default_nperseg(n, fs):
@@ -165,7 +168,8 @@ def efdd(result: dict, peak_hz: float, *, mac_threshold: float = 0.8,
     Raises
     ------
     InputError
-        A peak outside the lines, a bell too narrow or a correlation that does not decay through
+        A peak outside the lines, a bell of fewer than :data:`MIN_BELL_LINES` lines (a
+        sinusoid, a close pair, too coarse a resolution) or a correlation that does not decay through
         the window (too few extrema to fit).
     """
     f = result["frequency_hz"]
@@ -184,9 +188,11 @@ def efdd(result: dict, peak_hz: float, *, mac_threshold: float = 0.8,
     b = k0
     while b < f.size - 1 and _mac(U[b + 1], u0) > mac_threshold:
         b += 1
-    if b - a + 1 < 3:
-        raise InputError(f"the bell at {f[k0]:g} Hz spans {b - a + 1} line(s)",
-                         hint="lengthen the segment (--segment) for a finer resolution")
+    if b - a + 1 < MIN_BELL_LINES:
+        raise InputError(f"the bell at {f[k0]:g} Hz spans {b - a + 1} line(s), no wider than "
+                         "the Hann window's main lobe: a harmonic, a close pair or too coarse "
+                         "a resolution", hint="lengthen the segment (--segment) for a finer "
+                         "resolution")
     # the bell on the full grid 0 … fs/2, zero elsewhere, back to the time domain
     nper, fs = result["nperseg"], result["fs"]
     full = np.zeros(nper // 2 + 1)
