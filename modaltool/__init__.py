@@ -51,6 +51,9 @@ _LAZY = {
     "MultiInputCapture": "model.capture", "read_multi_capture": "io", "is_multi_input": "io",
     "estimate_mimo_frf": "measure.mimo", "simulate_shakers": "measure.synth_mimo",
     "simulate_shakers_file": "jobs.measure",
+    "simulate_ambient": "measure.synth_ambient", "simulate_ambient_file": "jobs.ambient",
+    "spectral_matrix": "measure.fdd", "fdd": "measure.fdd", "efdd": "measure.fdd",
+    "fdd_quick_look": "measure.fdd", "fdd_file": "jobs.ambient",
 }
 
 
