@@ -57,6 +57,8 @@ MISSPELT = {
     "modaltool.jobs.ringdown.simulate_ringdown_file": lambda: __import__(
         "modaltool.jobs.ringdown").jobs.ringdown.simulate_ringdown_file(
         DATA / "nonexistent-model.yaml", "unused.h5", n_move=3),
+    "modaltool.jobs.ambient.simulate_ambient_file": lambda: modaltool.simulate_ambient_file(
+        DATA / "nonexistent-model.yaml", "unused.h5", n_force=3),
     "modaltool.model.modal.Mode.with_": lambda: _model().modes[0].with_(frequncy_hz=1.0),
     "modaltool.model.modal.ModalModel.with_": lambda: _model().with_(mdoes=()),
 }
@@ -104,7 +106,8 @@ def test_a_misspelt_option_is_refused(qual, tmp_path, monkeypatch):
     misspelt = {"describe": "treshold", "frf_from_file": "forse", "frf_job": "estimatr",
                 "merged_frf_job": "estimatr", "simulate_file": "n_hit",
                 "simulate_shakers_file": "duration", "hits_figure": "pretriger_s",
-                "simulate_ringdown_file": "n_move", "convert_job": "forse",
+                "simulate_ringdown_file": "n_move", "simulate_ambient_file": "n_force",
+                "convert_job": "forse",
                 "convert": "binray", "write_record": "shaperz", "fit_capture": "max_ordr",
                 "design_shapers": "vtoll", "design_axis_shapers": "vtoll",
                 "with_": "frequncy_hz" if qual.endswith("Mode.with_") else "mdoes"}

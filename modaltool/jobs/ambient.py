@@ -23,16 +23,18 @@ def simulate_ambient_file(model_path, out, **opts):
                           out, opts)
 
 
-def fdd_file(path, **opts) -> dict:
+def fdd_file(path, *, nperseg=None, band=None, peaks=None, prominence_db: float = 6.0,
+             mac_threshold: float = 0.8) -> dict:
     """:func:`~modaltool.measure.fdd.fdd_quick_look` of a record of responses
     (:func:`~modaltool.io.ringdown.read_ringdown`: a ring-down or ambient record, or a
-    capture whose force is ignored); ``opts`` are its options. Errors name the file."""
+    capture whose force is ignored), with its options. Errors name the file."""
     from modaltool.errors import ModaltoolError
     from modaltool.io.ringdown import read_ringdown
     from modaltool.measure.fdd import fdd_quick_look
 
     try:
-        return fdd_quick_look(read_ringdown(path), **opts)
+        return fdd_quick_look(read_ringdown(path), nperseg=nperseg, band=band, peaks=peaks,
+                              prominence_db=prominence_db, mac_threshold=mac_threshold)
     except ModaltoolError as exc:
         exc.with_file(path)
         raise
