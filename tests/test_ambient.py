@@ -358,3 +358,12 @@ def test_plot_fdd_figure_without_fitted_peaks(quick_xy):
     assert len(fig.axes) == 1
     fig = plot_fdd(dict(quick_xy, modes=[efdd(quick_xy, 12.0)]))
     assert len(fig.axes) == 2 and "FDD of 3 channels" in fig.axes[0].get_title()
+
+
+def test_efdd_with_an_odd_segment(xy):
+    rec = simulate_ambient(xy, duration_s=600.0, seed=9)
+    res = fdd(rec, nperseg=4095, band=(2.0, 100.0))
+    assert res["nperseg"] == 4095 and res["df_hz"] == pytest.approx(256.0 / 4095)
+    m = efdd(res, 47.0)
+    assert m["frequency_hz"] == pytest.approx(47.0, rel=0.005)
+    assert m["damping_ratio"] == pytest.approx(0.015, rel=0.3)

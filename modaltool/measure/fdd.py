@@ -107,6 +107,8 @@ def fdd(record, *, nperseg: int | None = None, band=None) -> dict:
         ``vectors`` (n_f, n_ch) the first singular vector at each line, ``channels``,
         ``df_hz``, ``nperseg``, ``n_segments``, ``fs``.
     """
+    if nperseg is None:
+        nperseg = _default_nperseg(record.n_samples, record.fs)
     f, G, k = spectral_matrix(record.response, record.fs, nperseg=nperseg)
     keep = f > 0
     if band is not None:
@@ -121,7 +123,7 @@ def fdd(record, *, nperseg: int | None = None, band=None) -> dict:
     U, S, _ = np.linalg.svd(G[keep], hermitian=True)
     return {"frequency_hz": f[keep], "singular_values": S, "vectors": U[:, :, 0],
             "channels": [c.name for c in record.response_channels], "df_hz": float(f[1]),
-            "nperseg": int((f.size - 1) * 2 if f.size > 1 else 1), "n_segments": k,
+            "nperseg": int(nperseg), "n_segments": k,
             "fs": float(record.fs)}
 
 
