@@ -302,7 +302,7 @@ def _describe_record(path) -> dict:
                           "unit": {"velocity": "m/s", "displacement": "m"}.get(c.quantity,
                                                                               "m/s^2")}
                          for c in rec.response_channels],
-            "command": None if rec.command is None else rec.command_channel.name,
+            "command": None if rec.command_channel is None else rec.command_channel.name,
             "simulated": sim.get("kind")}
 
 

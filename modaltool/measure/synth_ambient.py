@@ -209,11 +209,14 @@ def simulate_ambient(model, *, fs: float = 256.0, duration_s: float = 600.0, n_f
         resp += noise_response * rng.standard_normal(resp.shape)
     outs = tuple(Channel(c.name, c.point, c.direction, "acceleration", "m/s^2")
                  for c in model.outputs)
+    harmonic_meta = None
+    if harm is not None:
+        assert phases is not None  # drawn with the harmonic above
+        harmonic_meta = {"frequency_hz": harm[0], "amplitude_m_s2": harm[1],
+                         "phase_rad": [float(p) for p in phases]}
     meta = {"simulated": {"kind": "ambient", "fs": float(fs), "duration_s": n / fs,
                           "forces": [c.name for c in shaken.inputs], "force_rms": force_rms,
                           "colour": cname, "noise_response": noise_response,
-                          "harmonic": None if harm is None else
-                          {"frequency_hz": harm[0], "amplitude_m_s2": harm[1],
-                           "phase_rad": [float(p) for p in phases]},
+                          "harmonic": harmonic_meta,
                           "seed": seed}}
     return Record(fs, resp, outs, None, None, meta)
