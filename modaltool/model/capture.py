@@ -173,6 +173,18 @@ class SampledRecord:
         return tuple(c.name for c in self.response_channels)
 
 
+def sample_rate(value) -> float:
+    """A sample rate as a positive finite float, Hz (InputError otherwise)."""
+    try:
+        fs = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"sample rate must be a number, got {value!r}") from None
+    if not math.isfinite(fs) or fs <= 0:
+        raise InputError(f"sample rate must be a positive number of Hz, got {value!r}",
+                         hint="give the sample rate")
+    return fs
+
+
 @dataclass(frozen=True)
 class Capture(SampledRecord):
     """An impact-test capture: force and responses, per hit.
@@ -206,14 +218,7 @@ class Capture(SampledRecord):
     segmented: bool = False
 
     def __post_init__(self):
-        try:
-            fs = float(self.fs)
-        except (TypeError, ValueError):
-            raise InputError(f"sample rate must be a number, got {self.fs!r}") from None
-        if not math.isfinite(fs) or fs <= 0:
-            raise InputError(f"sample rate must be a positive number of Hz, got {self.fs!r}",
-                             hint="give the sample rate")
-        object.__setattr__(self, "fs", fs)
+        object.__setattr__(self, "fs", sample_rate(self.fs))
         force = np.asarray(self.force, dtype=float)
         response = np.asarray(self.response, dtype=float)
         if force.ndim == 1:
@@ -320,14 +325,7 @@ class MultiInputCapture(SampledRecord):
     meta: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self):
-        try:
-            fs = float(self.fs)
-        except (TypeError, ValueError):
-            raise InputError(f"sample rate must be a number, got {self.fs!r}") from None
-        if not math.isfinite(fs) or fs <= 0:
-            raise InputError(f"sample rate must be a positive number of Hz, got {self.fs!r}",
-                             hint="give the sample rate")
-        object.__setattr__(self, "fs", fs)
+        object.__setattr__(self, "fs", sample_rate(self.fs))
         force = np.asarray(self.force, dtype=float)
         response = np.asarray(self.response, dtype=float)
         if response.ndim == 1:
