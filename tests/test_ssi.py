@@ -232,7 +232,7 @@ Y = np.random.default_rng(0).standard_normal((3, 4000))
     (dict(y=np.zeros((2, 1))), "channels, samples"),
     (dict(y=np.where(np.arange(4000) == 7, np.nan, Y)), "NaN"),
     (dict(fs=0.0), "positive number of Hz"),
-    (dict(fs="fast"), "positive number of Hz"),
+    (dict(fs="fast"), "sample rate must be a number"),
     (dict(refs=[3]), "distinct channel indices"),
     (dict(refs=[0, 0]), "distinct channel indices"),
     (dict(refs=[]), "non-empty list"),

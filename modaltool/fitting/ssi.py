@@ -30,6 +30,7 @@ import warnings
 
 import numpy as np
 
+from modaltool.model.capture import sample_rate
 from modaltool.errors import DataQualityWarning, InputError
 from modaltool.fitting.era import hankel_rows
 from modaltool.fitting.lscf import PolesAtOrder
@@ -58,12 +59,7 @@ def _check_y(y, fs):
     if not np.all(np.isfinite(y)):
         raise InputError("the responses hold NaN or infinite samples",
                          hint="cut or fill the gaps before an output-only fit")
-    try:
-        fs = float(fs)
-    except (TypeError, ValueError):
-        fs = float("nan")
-    if not (math.isfinite(fs) and fs > 0):
-        raise InputError(f"`fs` must be a positive number of Hz, got {fs!r}")
+    fs = sample_rate(fs)
     return y, fs
 
 
@@ -254,12 +250,7 @@ def ssi_from_correlations(R, fs: float, orders, *, block_rows: int | None = None
                          f"got shape {np.shape(R)}")
     if not np.all(np.isfinite(R)):
         raise InputError("the correlations hold NaN or infinite values")
-    try:
-        fs = float(fs)
-    except (TypeError, ValueError):
-        fs = float("nan")
-    if not (math.isfinite(fs) and fs > 0):
-        raise InputError(f"`fs` must be a positive number of Hz, got {fs!r}")
+    fs = sample_rate(fs)
     orders = _check_orders(orders)
     n_lag, n_ch, n_ref = R.shape
     i = n_lag // 2 if block_rows is None else block_rows
