@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import functools
 
-import numpy as np
+from modaltool.threads import single_threaded_blas
+
+# one BLAS thread per test worker, as the command line runs (modaltool/threads.py): two xdist
+# workers with two BLAS threads each on two cores spin against each other
+BLAS_SET = single_threaded_blas()
+
+import numpy as np  # noqa: E402  (after the thread variables)
 import pytest
 
 from modaltool.model.capture import Channel
