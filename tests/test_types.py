@@ -22,7 +22,6 @@ def _mypy(*files, cache):
                           cwd=ROOT, capture_output=True, text=True, timeout=300)
 
 
-@pytest.mark.slow  # 20 s cold: with the end-to-end tests (.ci/run runs them)
 @needs_mypy
 def test_mypy_finds_nothing_in_the_package(tmp_path):
     # a cold cache under tmp_path: no state shared with other runs or other checkouts
