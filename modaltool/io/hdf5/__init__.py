@@ -757,13 +757,7 @@ def write_capture(capture: Capture, path) -> None:
         if not streamed:
             r = f.create_dataset("response",
                                  data=capture.response if seg else capture.response[0])
-        _string_attr(r, "channels", [c.name for c in chans])
-        _string_attr(r, "unit", [QUANTITIES[c.quantity] for c in chans])
-        _string_attr(r, "recorded_unit", [c.unit for c in chans])
-        _string_attr(r, "points", [c.point for c in chans])
-        r.attrs["directions"] = np.array([c.direction for c in chans], dtype=float)
-        if any(c.sensitivity for c in chans):
-            _string_attr(r, "sensitivity", [c.sensitivity or "" for c in chans])
+        _channels_attrs(r, chans)
         f.attrs["meta_json"] = dumps(meta)
 
 
