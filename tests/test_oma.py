@@ -276,3 +276,36 @@ def test_fit_output_only_with_ssi_cov():
                                rtol=0.3)
     with pytest.raises(InputError, match="--method lscf or ssi"):
         fit_output_only(rec, method="rfp")
+
+
+def test_a_capture_force_is_left_out_with_a_note(tmp_path):
+    """`fit --output-only` of a capture (a force channel beside the responses): the force is not
+    used, and the fit says so rather than claiming none was measured."""
+    import warnings
+
+    from modaltool.fitting.oma import fit_output_only
+    from modaltool.io.ringdown import read_ringdown
+
+    path = tmp_path / "with_force.csv"
+    rec = modal_record(60_000)
+    rows = ["time [s],force [N]," + ",".join(f"{c} [m/s^2]" for c in NAMES)]
+    for k in range(rec.response.shape[1]):
+        rows.append(f"{k / FS:.8f},0.0," + ",".join(f"{v:.6g}" for v in rec.response[:, k]))
+    path.write_text("\n".join(rows) + "\n")
+    back = read_ringdown(path)
+    assert back.meta["ignored_force"] is True
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        m = fit_output_only(back, band=(2.0, 50.0), jackknife=False)
+    text = [str(w.message) for w in said]
+    assert any("force channel is not used" in t for t in text), text
+    assert "force channel is not used" in m.meta["warnings"][1]
+    assert "ignored_force" not in read_ringdown_meta(rec, tmp_path)
+
+
+def read_ringdown_meta(rec, folder):
+    """The meta of a responses-only record written and read back (no force: no note)."""
+    from modaltool.io.ringdown import read_ringdown, write_ringdown
+
+    write_ringdown(rec, folder / "plain.h5")
+    return read_ringdown(folder / "plain.h5").meta

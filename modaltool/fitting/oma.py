@@ -10,7 +10,8 @@ would, with three differences:
 - the half-spectra of the sampled correlations are fitted on the bilinear-warped frequency
   axis, where they are exactly sums of continuous pole terms (:func:`output_only_spectra`); the
   poles are mapped back, and the lag window's ``1/τ`` taken off them (docs/oma.md);
-- no force was measured: the shapes are unscaled, modal masses null (``scaled=False``), and a
+- no force is used (a record's force channel, if any, is left out with a note): the shapes are
+  unscaled, modal masses null (``scaled=False``), and a
   note in the report says so;
 - the references: every channel up to :data:`~modaltool.fitting.references.MAX_REFERENCES`
   (the strongest), or the ones named.
@@ -32,8 +33,10 @@ DEFAULT_LINES = 1024
 #: the jackknife leaves out one of at most this many groups of the record's segments
 MAX_GROUPS = 10
 
-UNSCALED_NOTE = ("output-only: no force was measured, so the shapes are unscaled and there are "
-                 "no modal masses (a hammer or shaker test at one point scales them)")
+UNSCALED_NOTE = ("output-only: no force is used, so the shapes are unscaled and there are no "
+                 "modal masses (a hammer or shaker test at one point scales them)")
+FORCE_NOTE = ("the record's force channel is not used: an output-only fit takes the responses "
+              "alone (fit the file without --output-only to use the force)")
 
 
 def _reference_index(record, references) -> list:
@@ -401,7 +404,9 @@ def fit_output_only(record, *, references=None, band=None, n_modes: int | None =
     if not (0 <= lo < hi <= 0.45 * fs):
         raise InputError(f"band {lo:g}:{hi:g} Hz: an output-only fit takes a band below "
                          f"0.45·fs = {0.45 * fs:g} Hz", hint="give a lower --band")
-    warnings.warn(UNSCALED_NOTE, DataQualityWarning, stacklevel=2)
+    notes = [UNSCALED_NOTE] + ([FORCE_NOTE] if (record.meta or {}).get("ignored_force") else [])
+    for text in notes:
+        warnings.warn(text, DataQualityWarning, stacklevel=2)
     near_w = None if near is None else [float(warp(x, fs)) for x in near]
     poles = (None if method == "lscf"
              else _ssi_poles(record, hs.refs, (lo, hi), fs, hs.tau_s, max_order))
@@ -428,5 +433,5 @@ def fit_output_only(record, *, references=None, band=None, n_modes: int | None =
     meta["output_only"] = frf.meta["output_only"]
     meta["fit"] = {**meta.get("fit", {}), "pole_estimator": "SSI-cov" if method == "ssi"
                    else "operational pLSCF"}
-    meta["warnings"] = [UNSCALED_NOTE] + list(meta.get("warnings", []))
+    meta["warnings"] = notes + list(meta.get("warnings", []))
     return model.with_(meta=meta)

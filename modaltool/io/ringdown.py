@@ -140,6 +140,8 @@ def _read_hdf5(path) -> Record:
                 meta = dict(json.loads(f.attrs["meta"]))
             except (TypeError, ValueError):
                 meta = {}
+        if "force" in f:  # a capture's layout: its force is not read, and the fit says so
+            meta["ignored_force"] = True
     return Record(fs, y, chans, cmd, cch, dict(meta, source=str(path), format="hdf5"))
 
 
@@ -154,11 +156,13 @@ def _read_csv(path) -> Record:
     if "sample_rate" in info:
         fs = float(re.sub(r"\s*hz\s*$", "", info["sample_rate"], flags=re.I))
     resp_names, resp_units, resp, cmd = [], [], [], None
+    ignored_force = False
     for j, (name, unit) in enumerate(cols):
         low = name.lower()
         if low in ("time", "t"):
             fs = _time_column_rate(data[:, j], unit, fs)
         elif low == "force":
+            ignored_force = True
             continue
         elif low in COMMAND_NAMES:
             cmd = (data[:, j], unit)
@@ -176,7 +180,10 @@ def _read_csv(path) -> Record:
     if cmd is not None:
         c, cch = _command(cmd[0], cmd[1], info.get("command_point"),
                           info.get("command_direction"), chans[0])
-    return Record(fs, y, chans, c, cch, {"source": str(path), "format": "csv"})
+    meta: dict = {"source": str(path), "format": "csv"}
+    if ignored_force:
+        meta["ignored_force"] = True
+    return Record(fs, y, chans, c, cch, meta)
 
 
 def _csv_lines(text) -> tuple:
