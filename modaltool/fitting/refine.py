@@ -41,6 +41,11 @@ MAX_BLOCK = 6
 SWEEPS = 4
 #: a fixed pole enters a block's model when REACH times its half-width reaches the block
 REACH = 3.0
+#: a pole the refinement moves by more than WANDER half-power half-widths (ζ·f) and more than
+#: WANDER_LINES lines has left the peak it started at (a weak pole in a broad stretch, drawn to
+#: the next peak): it is kept where it started
+WANDER = 2.0
+WANDER_LINES = 3.0
 
 
 def _blocks(f, lam, spec) -> tuple:
@@ -68,7 +73,8 @@ def _blocks(f, lam, spec) -> tuple:
 
 
 def refine(f, Y, quantity, lam):
-    """Refined poles, each kept where the refinement makes it unstable or over-damped.
+    """Refined poles, each kept where the refinement makes it unstable or over-damped, or
+    carries it away from its peak (:func:`wandered`).
 
     Over many lines (a fine resolution) or many poles the refinement runs block by block:
     each group of poles whose line ranges overlap (at most :data:`MAX_BLOCK`) is refined on its
@@ -97,8 +103,33 @@ def refine(f, Y, quantity, lam):
                 new[g] = refine_poles(f[s], Y[:, s], new[sub], quantity, frf_weights=wk,
                                       free=range(len(g)))[:len(g)]
     zt = true_damping(new, quantity)
-    ok = (new.real < 0) & (zt > 0) & (zt <= MAX_DAMPING)
+    ok = (new.real < 0) & (zt > 0) & (zt <= MAX_DAMPING) & ~wandered(f, lam, new, quantity)
     return np.where(ok, new, lam), wk
+
+
+def wandered(f, start, new, quantity) -> np.ndarray:
+    """Which refined poles have left the peak they started at: moved by more than
+    :data:`WANDER` half-power half-widths ``ζ·f`` (the larger damping of the two) and more than
+    :data:`WANDER_LINES` lines. A weak pole on a broad stretch of the data can slide hundreds of
+    lines to the next peak, where it models what another pole already does; the peak it came
+    from is then lost.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = np.arange(0.0, 200.0, 0.5)
+    >>> lam0 = np.array([-0.01 * 2 * np.pi * 100 + 2j * np.pi * 100])
+    >>> bool(wandered(f, lam0, lam0 * (101.0 / 100), "accelerance")[0])  # 1 Hz: one ζf
+    False
+    >>> bool(wandered(f, lam0, lam0 * (110.0 / 100), "accelerance")[0])  # 10 Hz: ten ζf
+    True
+    """
+    start, new = np.asarray(start, complex), np.asarray(new, complex)
+    f0, f1 = np.abs(start) / (2 * math.pi), np.abs(new) / (2 * math.pi)
+    z = np.maximum(np.clip(true_damping(start, quantity), 0.0, None),
+                   np.clip(true_damping(new, quantity), 0.0, None))
+    move = np.abs(f1 - f0)
+    return (move > WANDER * z * np.maximum(f0, f1)) & (move > WANDER_LINES * line_spacing(f))
 
 
 def refine_eliminate(f, Y, quantity, lam, *, n_modes, shape_idx, rounds=4):

@@ -1,0 +1,51 @@
+"""The pole refinement keeps a pole at the peak it started from (fitting/refine.py): a weak
+start on a stretch with no peak of its own must not slide to the next mode's peak, where it
+would model what that mode's pole already does and leave its own peak unexplained."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from modaltool.fitting.refine import WANDER, WANDER_LINES, refine, wandered
+
+
+def _pole(f_hz, zeta):
+    w = 2 * math.pi * f_hz
+    return complex(-zeta * w, w * math.sqrt(1 - zeta * zeta))
+
+
+def _accelerance(f, poles, residues):
+    s = 2j * math.pi * f
+    rec = sum(r / (s - p) + np.conj(r) / (s - np.conj(p)) for p, r in zip(poles, residues, strict=True))
+    return (s ** 2 * rec)[None, :]
+
+
+def test_wandered_by_hand():
+    f = np.arange(0.0, 400.0, 0.5)  # 0.5 Hz lines
+    start = np.array([_pole(200.0, 0.01)])  # ζf = 2 Hz
+    # 3.9 Hz: under two half-power half-widths (4 Hz): not wandered
+    assert not wandered(f, start, np.array([_pole(203.9, 0.01)]), "accelerance")[0]
+    # 4.2 Hz: over 2 ζf and over 3 lines: wandered
+    assert wandered(f, start, np.array([_pole(204.2, 0.01)]), "accelerance")[0]
+    # a lightly damped pole (ζf = 0.02 Hz) moving 1.4 Hz: 70 ζf but under 3 lines (1.5 Hz)
+    light = np.array([_pole(200.0, 0.0001)])
+    assert not wandered(f, light, np.array([_pole(201.4, 0.0001)]), "accelerance")[0]
+    assert wandered(f, light, np.array([_pole(201.6, 0.0001)]), "accelerance")[0]
+    assert (WANDER, WANDER_LINES) == (2.0, 3.0)
+
+
+def test_refine_keeps_a_wandered_pole_where_it_started(monkeypatch):
+    """The refinement's answer for each pole goes through :func:`wandered`: a pole carried
+    145 Hz away (as the 1602 Hz pole of a real spruce plate was, to its 1457 Hz bump) is kept at
+    its start; one moved within its peak takes the refined value."""
+    import modaltool.fitting.refine as refine_mod
+
+    f = np.arange(50.0, 250.0, 0.5)
+    start = np.array([_pole(100.0, 0.01), _pole(160.0, 0.015)])
+    moved = np.array([_pole(100.4, 0.011), _pole(120.0, 0.015)])  # 0.4 ζf; 17 ζf and 80 lines
+    monkeypatch.setattr(refine_mod, "refine_poles", lambda *a, **k: moved.copy())
+    Y = _accelerance(f, start, [-1j * 1e-3, -1j * 1e-4])
+    new, _ = refine(f, Y, "accelerance", start)
+    assert new[0] == moved[0]
+    assert new[1] == start[1]
