@@ -128,6 +128,16 @@ def fit_modes(frf: FRFSet, *, method: str = "lscf", band: Sequence[float] | None
     near, max_order, references = _check_fit_options(method, n_modes, near, max_order,
                                                      references, picks)
     choice, acc, sel, f, Y = _band_data(frf, band, picks)
+    said = []  # data-quality findings: warned and kept in the report
+
+    def say(text):  # (nothing to say: "")
+        if text:
+            said.append(text)
+            warnings.warn(text, DataQualityWarning, stacklevel=3)
+
+    if scaled and pole_estimate is None:
+        acc, Y, text = _sign_convention(acc, f, Y)
+        say(text)
     b = choice.band
     digest = frf_digest(f, Y)
     n_out, n_in = acc.n_out, acc.n_in
@@ -148,14 +158,7 @@ def fit_modes(frf: FRFSet, *, method: str = "lscf", band: Sequence[float] | None
         n_modes=n_modes, near=near, shape_idx=shape_idx, refs=refs,
         fit_opts={"method": method, "band_hz": [float(b[0]), float(b[1])],
                   "max_order": max_order_opt, "references": references})
-    said = []  # data-quality findings: warned and kept in the report
-
-    def say(text):
-        said.append(text)
-        warnings.warn(text, DataQualityWarning, stacklevel=3)
-
-    if text:
-        say(text)
+    say(text)
     if lam.size == 0:
         raise FitError(f"no stable mode found in the band {b[0]:.4g}-{b[1]:.4g} Hz",
                        hint=f"check the band and the data, or give {opt('near')}")
@@ -163,8 +166,7 @@ def fit_modes(frf: FRFSet, *, method: str = "lscf", band: Sequence[float] | None
     tau = window_tau(frf.processing)
 
     use_dp, text = driving_point_ok(acc, lam, report, res) if scaled else (False, "")
-    if text:
-        say(text)
+    say(text)
     modes, limited = modes_of(acc, f, Y, spec, tau, lam, report, res, clusters, use_dp, refs)
     modes, candidates, text, as_modes = judge(frf, acc, f, Y, sel, spec, lam, report, res, modes,
                                      shape_idx, asked=bool(near) or n_modes is not None
@@ -172,8 +174,7 @@ def fit_modes(frf: FRFSet, *, method: str = "lscf", band: Sequence[float] | None
     if refs.n_ref > 1:  # two modes at one pole: only several references can tell
         modes, more = split_repeated(f, acc.H[..., sel], acc, modes, use_dp, refs, clusters)
         text = "; ".join(t for t in (text, more) if t)
-    if text:
-        say(text)
+    say(text)
     for text in quality_findings(f, limited, notes, len(modes), n_modes=n_modes, near=near):
         say(text)
     for text in modal_mass_notes(modes):  # outside 1 g to 1000 t: a unit is the likelier cause
@@ -184,9 +185,7 @@ def fit_modes(frf: FRFSet, *, method: str = "lscf", band: Sequence[float] | None
             "explain the FRFs poorly; check the stabilisation diagram and the overlay "
             "(fit --plot DIR)")
     if not near and n_modes is None:
-        text = unexplained_words(f, acc.H[..., sel], res.fitted.reshape(n_out, n_in, -1), lam)
-        if text:
-            say(text)
+        say(unexplained_words(f, acc.H[..., sel], res.fitted.reshape(n_out, n_in, -1), lam))
     provenance = provenance_of(frf, method=method, band=b, choice=choice, orders=orders,
                                max_order=max_order, n_modes=n_modes, near=near,
                                diagram=diagram, clusters=clusters, spec=spec,
@@ -210,6 +209,27 @@ def fit_modes(frf: FRFSet, *, method: str = "lscf", band: Sequence[float] | None
                       lower_residual=res.lower.reshape(n_out, n_in).astype(complex),
                       upper_residual=res.upper.reshape(n_out, n_in).astype(complex),
                       meta=meta)
+
+
+def _sign_convention(acc, f, Y):
+    """The accelerance set and its rows in the band as the fit takes them: conjugated when
+    their phase rises through the clear peaks (:func:`.convention.conjugated`: FRFs in the
+    ``e^(−jωt)`` convention, whose poles would all have negative damping), with the warning
+    that says so (or "")."""
+    from dataclasses import replace
+
+    from modaltool.fitting.convention import conjugated
+
+    conj, at = conjugated(f, Y)
+    if not conj:
+        return acc, Y, ""
+    s = "s" if len(at) > 1 else ""
+    lst = ", ".join(f"{x:.5g}" for x in at)
+    return replace(acc, H=np.conj(acc.H)), np.conj(Y), (
+        f"the phase rises through the resonance{s} at {lst} Hz, where it falls through every "
+        "mode in the e^(+jωt) convention: the FRFs are written in the e^(−jωt) convention, or "
+        "exported as complex conjugates; they are fitted as their conjugates (check the "
+        "exporter's sign convention if this is not expected)")
 
 
 def _check_fit_options(method, n_modes, near, max_order, references=None, picks=None):
