@@ -322,3 +322,43 @@ def test_a_report_whose_candidates_lack_reasons_is_refused(tmp_path):
     p.write_text(yaml.safe_dump(doc))
     with pytest.raises(InputError, match="candidates"):
         read_report(p)
+
+
+def test_the_local_noise_is_judged_off_the_peaks(monkeypatch):
+    """``local_share``'s noise variance is that of the residual off its poles' peaks. A pole a
+    third of a line wide, white noise, and a misfit at the peak's three lines that no pole
+    models (a resolution-limited peak's leakage, ±90° to the data): judged against the whole
+    band's residual the misfit counts as noise; judged off the peak, the pole's F and snr are
+    several times larger. Without the misfit the two estimates agree (noise is noise)."""
+    import math
+
+    import modaltool.fitting.quality as quality
+    from modaltool.fitting.lsfd import lsfd
+    from modaltool.fitting.quality import local_share
+
+    f = np.arange(150.0, 250.0, 0.25)
+    fn, zeta = 200.0, 0.0004  # ζf = 0.08 Hz: a third of a line
+    lam = np.array([complex(-zeta * 2 * math.pi * fn, 2 * math.pi * fn * math.sqrt(1 - zeta ** 2))])
+    s = 2j * math.pi * f
+    clean = (1e-2 / (s - lam[0]) + 1e-2 / (s - np.conj(lam[0])))[None, :]
+    rng = np.random.default_rng(11)
+    noise = 1e-4 * (rng.standard_normal(clean.shape) + 1j * rng.standard_normal(clean.shape))
+    idx = np.flatnonzero(np.abs(f - fn) <= 0.3)
+    assert idx.size == 3
+    misfit = np.zeros_like(clean)
+    misfit[0, idx] = 0.5 * np.abs(clean[0, idx]) * np.array([1j, -1j, 1j])
+
+    def both(Y):
+        res = lsfd(f, Y, lam, "receptance")
+        off = local_share(f, Y, lam, "receptance", np.ones(1), 0, res.residues)
+        with monkeypatch.context() as m:
+            m.setattr(quality, "_noise_variance", lambda fl, Yw, fitted, lam, ss, dof: ss / dof)
+            whole = local_share(f, Y, lam, "receptance", np.ones(1), 0, res.residues)
+        return off, whole
+
+    (F, snr), (F_all, snr_all) = both(clean + noise + misfit)
+    assert F > 3 * F_all
+    assert snr > 2 * snr_all
+    (F, snr), (F_all, snr_all) = both(clean + noise)
+    assert F == pytest.approx(F_all, rel=0.2)
+    assert snr == pytest.approx(snr_all, rel=0.1)

@@ -20,7 +20,8 @@ in the report, and the same for a candidate):
 - ``local_f`` and ``local_snr`` — its own share of the synthesis, judged in its own band (the
   lines within ten half-power bandwidths, at least 1 % of its frequency and 8 lines, of the
   pole): the F ratio of the residual sum of squares that the pole explains there per parameter
-  over the noise variance *of that band*, and its largest contribution to any FRF there in noise
+  over the noise variance *of that band* (of the residual off its poles' peaks: a
+  resolution-limited peak's leakage is not noise), and its largest contribution to any FRF there in noise
   levels — a pole the rest of the band does not need is judged where it sits, not against the
   noise of the whole band;
 - ``damping_ratio_vs_others`` and ``modal_mass_vs_others`` — its damping ratio and modal mass
@@ -217,7 +218,8 @@ def local_share(f, Y, lam, quantity, weights, k, residues, *, shift: float = 0.0
     if dof < max(4, p_mode):
         return (float("inf"), float("inf"))
     level = float(np.mean(np.abs(Yw) ** 2)) / 2
-    s2 = max(ss / dof, 1e-10 * level, 1e-300)
+    s2 = max(_noise_variance(fl, Yw, full.fitted.reshape(Yw.shape), lam[near], ss, dof),
+             1e-10 * level, 1e-300)
     ss_i = float(lsfd(fl, Yw, lam[others], quantity).rss.sum())
     F = (ss_i - ss) / p_mode / s2
     j = near.index(k)
@@ -226,6 +228,33 @@ def local_share(f, Y, lam, quantity, weights, k, residues, *, shift: float = 0.0
     contrib = np.abs(A[:, 2 * j:2 * j + 2] @ np.vstack([a.real, a.imag]))
     snr = float(contrib.max() / math.sqrt(2 * s2))
     return (float(F), snr)
+
+
+#: the lines within a pole's half-power half-width and this many lines more are its peak (the
+#: noise of its band is judged off them)
+PEAK_LINES = 1.5
+
+
+def _noise_variance(fl, Yw, fitted, lam, ss, dof) -> float:
+    """The noise variance per real degree of freedom of a band's weighted FRFs ``Yw``: of the
+    model's residual off the peaks of its poles ``lam`` (the lines farther than ``ζf`` plus
+    :data:`PEAK_LINES` lines from each), where at least 8 such lines remain; else ``ss/dof``.
+
+    At a peak narrower than a line (a resolution-limited mode, its response cut by the record)
+    the model's misfit at the two or three lines of the peak is leakage, not noise; counted as
+    noise it made a peak 70 dB above its surroundings look unneeded by its band (F 19) on a real
+    FRF. Off the peaks the residual is noise for a good model and a bad one alike. The
+    degrees of freedom are shared out in proportion to the lines."""
+    df = float(np.median(np.diff(fl))) if fl.size > 1 else 1.0
+    fr = np.abs(lam) / (2 * math.pi)
+    z = np.clip(-lam.real / np.abs(lam), 0.0, None)
+    off = np.ones(fl.size, bool)
+    for c, zc in zip(fr, z, strict=True):
+        off &= np.abs(fl - c) > zc * c + PEAK_LINES * df
+    n_off = int(np.count_nonzero(off))
+    if n_off < 8 or n_off == fl.size:
+        return ss / dof
+    return float(np.sum(np.abs((Yw - fitted)[:, off]) ** 2)) / (dof * n_off / fl.size)
 
 
 def _ratio_to_others(values, i):
