@@ -17,7 +17,11 @@ from modaltool.fitting.lscf import lscf
 from modaltool.fitting.plscf import plscf
 from modaltool.fitting.processing import MAX_DAMPING, window_shift
 from modaltool.fitting.references import choose_references, matrix_orders
-from modaltool.fitting.stabilisation import cluster_poles, stabilisation_diagram
+from modaltool.fitting.stabilisation import (
+    cluster_poles,
+    frequency_clusters,
+    stabilisation_diagram,
+)
 from modaltool.registry import FIT_METHODS
 
 
@@ -175,13 +179,33 @@ def compress(Y: np.ndarray, *, rel: float = 1e-3) -> tuple:
     return (sv[:k, None] * vh[:k]).reshape((k,) + tail), True
 
 
+#: a frequency-only cluster this close (fraction of its frequency) to a stable cluster is that
+#: cluster's mode
+FREQUENCY_ONLY_APART = 0.01
+
+
+def frequency_only_clusters(diagrams, clusters) -> list:
+    """The clusters of poles stable in frequency only (:func:`.stabilisation.frequency_clusters`)
+    of the band's and the sub-bands' diagrams that lie more than :data:`FREQUENCY_ONLY_APART`
+    from every stable cluster and from each other (the one over more orders kept): peaks whose
+    damping the estimator does not settle, judged in their own band by the selection."""
+    found = sorted((c for d in diagrams for c in frequency_clusters(d)),
+                   key=lambda c: (-c.n_orders, c.frequency_hz))
+    kept: list = []
+    for c in found:
+        if all(abs(c.frequency_hz - k.frequency_hz) > FREQUENCY_ONLY_APART * c.frequency_hz
+               for k in (*clusters, *kept)):
+            kept.append(c)
+    return sorted(kept, key=lambda c: c.frequency_hz)
+
+
 def diagram_and_clusters(method, f, Yp, orders, inner, spec, auto_order, pcs, pole_estimate):
     """The stabilisation diagram, its clusters (pooled over the sub-bands), the sub-bands'
     diagrams and the orders: of the pLSCF (or RFP), or of ``pole_estimate`` given."""
     if pole_estimate is None:
         d, cl, subs = multiband_clusters(method, f, Yp, orders, inner, shift=window_shift(spec),
                                           auto_order=auto_order, pcs=pcs)
-        return d, cl, subs, orders
+        return d, cl + frequency_only_clusters((d, *subs), cl), subs, orders
     d = stabilisation_diagram(pole_estimate, inner, max_damping=MAX_DAMPING,
                               sigma_shift=window_shift(spec))
     return d, cluster_poles(d), [], [int(po.order) for po in pole_estimate]

@@ -74,7 +74,8 @@ def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, dims=No
         ``merged_hz`` (peaks whose split poles were merged), ``near_missing`` (``near``
         frequencies with no stable pole within the tolerance).
     """
-    cand = np.array([c.pole for c in clusters], complex)
+    # the clusters stable in frequency only are judged in their own band (_recover_local)
+    cand = np.array([c.pole for c in clusters if not c.frequency_only], complex)
     lam = cand[:0]
     nm = None if near else n_modes
     if cand.size:
@@ -149,6 +150,28 @@ def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, dims=No
 #: kept pole is that pole's mode, not another
 RECOVER_TOL = 0.01
 RECOVER_LINES = 3
+#: a cluster stable in frequency only is taken back only when its half-power bandwidth 2ζf
+#: spans this many lines: a broad shoulder whose damping the estimator trades with its
+#: neighbour's, not a narrow blip (a narrow mode's damping settles, unless the record limits it)
+FREQUENCY_ONLY_LINES = 2.0
+#: ... and when what the other poles leave of the data peaks at it, this many times the power
+#: at the ends of its band (6 dB)
+FREQUENCY_ONLY_RISE = 4.0
+
+
+def _peak_rise(f, Y, others, quantity, fp) -> float:
+    """What the ``others`` poles (with residual terms) leave of ``Y`` on the lines ``f``: its
+    summed power at ``fp`` (the largest of the three nearest lines) over the larger of its
+    medians over the first and the last tenth of the lines (at least 2). A mode's own peak
+    stands over 20 dB above its band's ends (ten half-power bandwidths away); a pole that
+    bends a smooth stretch of the data leaves a residual with no peak of its own."""
+    R = Y - lsfd(f, Y, others, quantity).fitted.reshape(Y.shape) if others.size else Y
+    P = np.sum(np.abs(R) ** 2, axis=0)
+    i = int(np.argmin(np.abs(f - fp)))
+    top = float(P[max(i - 1, 0):i + 2].max())
+    k = max(2, f.size // 10)
+    ends = max(float(np.median(P[:k])), float(np.median(P[-k:])))
+    return top / ends if ends > 0 else math.inf
 
 
 def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
@@ -160,7 +183,10 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
     data needs them. Each cluster centre that is not a kept pole's mode is refined alone (the
     kept poles fixed) and taken back when, in its own band (:func:`.quality.local_share`), it
     is significant (F ≥ 25) and not weak (≥ 5 noise levels), its shape is not complex (MPC ≥
-    0.7) and it is not heavily damped beside the kept modes (ζ ≤ 5× their median). What it
+    0.7) and it is not heavily damped beside the kept modes (ζ ≤ 5× their median). A cluster
+    stable in frequency only (:func:`.stabilisation.frequency_clusters`: a shoulder whose
+    damping wanders from order to order) is judged so too, once its refined half-power
+    bandwidth spans :data:`FREQUENCY_ONLY_LINES` lines. What it
     takes back still goes through the quality model. Returns the poles (sorted) and the
     frequencies taken back (Hz)."""
     from modaltool.fitting.quality import DAMPING_ABOVE, LOCAL_F_MIN, SOFT_MPC, SOFT_SNR, local_share
@@ -175,7 +201,7 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
     wk = noise_weights(f, Y, lam, quantity, fit=fit0)
     res0 = fit0.residues
     zmax = min(MAX_DAMPING, DAMPING_ABOVE * float(np.median(true_damping(lam, quantity))))
-    for c in sorted(clusters, key=lambda c: -c.n_orders):
+    for c in sorted(clusters, key=lambda c: (c.frequency_only, -c.n_orders)):
         fc = c.frequency_hz
         fr = np.abs(lam) / (2 * math.pi)
         if not (band[0] <= fc <= band[1]) or np.min(
@@ -191,6 +217,10 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
         if not (p.real < 0 and 0 < zt <= zmax and band[0] <= fp <= band[1]
                 and np.min(np.abs(fr - fp)) > max(RECOVER_TOL * fp, RECOVER_LINES * df)):
             continue
+        if c.frequency_only and (2 * zt * fp < FREQUENCY_ONLY_LINES * df
+                                 or _peak_rise(f[s], Y[:, s], lam[fixed], quantity, fp)
+                                 < FREQUENCY_ONLY_RISE):
+            continue  # narrow (a blip, a line), or no peak of its own: not a shoulder
         cand = np.append(lam, p)
         res = np.vstack([res0, np.zeros((1, Y.shape[0]), complex)])
         F, snr = local_share(f, Y, cand, quantity, wk, cand.size - 1, res, shift=shift)

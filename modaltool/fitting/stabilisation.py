@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["StabilisationDiagram", "stabilisation_diagram", "cluster_poles", "Cluster",
+           "frequency_clusters",
            "write_stabilisation_csv", "CRITERIA", "mac_rows"]
 
 #: default stability criteria
@@ -157,6 +158,9 @@ class Cluster:
     #: 2 when most of its orders hold a second pole at the same place with another shape (a
     #: repeated root of a poly-reference estimate), else 1
     multiplicity: int = 1
+    #: made of poles stable in frequency only (:func:`frequency_clusters`): judged in its own
+    #: band, never by the global validation alone
+    frequency_only: bool = False
 
     @property
     def frequency_hz(self) -> float:
@@ -175,10 +179,13 @@ class Cluster:
 
     def to_dict(self) -> dict:
         """JSON-able summary."""
-        return {"frequency_hz": float(f"{self.frequency_hz:.7g}"),
-                "damping_ratio": float(f"{self.damping_ratio:.6g}"),
-                "n_orders": self.n_orders,
-                "orders": [int(n) for n, _ in self.members]}
+        out = {"frequency_hz": float(f"{self.frequency_hz:.7g}"),
+               "damping_ratio": float(f"{self.damping_ratio:.6g}"),
+               "n_orders": self.n_orders,
+               "orders": [int(n) for n, _ in self.members]}
+        if self.frequency_only:
+            out["frequency_only"] = True
+        return out
 
 
 def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = None,
@@ -269,6 +276,105 @@ def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = Non
         alive[within[best]] = False
     clusters.sort(key=lambda c: c.frequency_hz)
     return clusters
+
+
+#: the share of a diagram's orders a frequency-only cluster must span
+FREQUENCY_ONLY_SHARE = 0.5
+#: ... within this fraction of its frequency
+FREQUENCY_ONLY_TOL = 0.005
+
+
+def frequency_clusters(diagram: StabilisationDiagram, *, share: float = FREQUENCY_ONLY_SHARE,
+                       rel_tol: float = FREQUENCY_ONLY_TOL) -> list:
+    """Clusters of poles stable in frequency (``s``, ``d``, ``v`` or ``f``) over at least
+    ``share`` of the orders, grouped by frequency alone.
+
+    A weak mode on the flank of a strong one (a shoulder) keeps its frequency from order to
+    order while its damping wanders (4.8 % to 0.9 % between orders on a spruce plate's 133 Hz
+    shoulder): no two of its poles are then within :func:`cluster_poles`'s neighbourhood in
+    the complex plane, and it makes no cluster. Persistence in frequency over half the orders
+    or more is the sign of a peak in the data; the damping of such a cluster (the median of
+    its members') is only a start for the refinement, and the cluster is marked
+    ``frequency_only``: the fit judges it in its own band (:mod:`.selection`).
+
+    Parameters
+    ----------
+    diagram : StabilisationDiagram
+    share : float
+        The share of the diagram's orders a cluster must span (at least 3 orders).
+    rel_tol : float
+        Its poles lie within ``rel_tol`` of its frequency.
+
+    Returns
+    -------
+    list of Cluster
+        Sorted by frequency; ``frequency_only`` set; the centre is the median frequency and
+        damping of the members (one per order, the nearest in frequency).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace as Po
+    >>> def pole(f, z):
+    ...     w = 2 * np.pi * f
+    ...     return complex(-z * w, w * np.sqrt(1 - z * z))
+    >>> per = [Po(order=n, poles=np.array([pole(100 + 0.01 * n, 0.01 + 0.002 * (n % 3))]),
+    ...           shapes=np.ones((1, 1), complex)) for n in range(2, 22, 2)]
+    >>> d = stabilisation_diagram(per, (50.0, 150.0))
+    >>> cluster_poles(d)   # the damping changes by 20-40 % from order to order
+    []
+    >>> [(round(c.frequency_hz, 2), c.n_orders) for c in frequency_clusters(d)]
+    [(100.12, 9)]
+    """
+    lam_l, ord_l, sh_l = [], [], []
+    for k, (lam, st, sh) in enumerate(zip(diagram.poles, diagram.status, diagram.shapes,
+                                          strict=True)):
+        for i, s in enumerate(st):
+            if s in ("s", "d", "v", "f"):
+                lam_l.append(lam[i])
+                ord_l.append(k)
+                sh_l.append(sh[i])
+    need = max(3, int(math.ceil(share * len(diagram.orders))))
+    if len(lam_l) < need:
+        return []
+    lam = np.array(lam_l)
+    ordk = np.array(ord_l)
+    wn = np.abs(lam)
+    # sorted by frequency, each pole's neighbourhood is a run of the sorted poles: the orders
+    # it holds are counted from per-order running sums (cost linear in the poles per cluster)
+    srt = np.argsort(wn, kind="stable")
+    lam, ordk, wn = lam[srt], ordk[srt], wn[srt]
+    sh_l = [sh_l[i] for i in srt]
+    lo = np.searchsorted(wn, wn * (1 - rel_tol), side="left")
+    hi = np.searchsorted(wn, wn * (1 + rel_tol), side="right")
+    n_ord = len(diagram.orders)
+    alive = np.ones(lam.size, bool)
+    out = []
+    while alive.any():
+        onehot = np.zeros((lam.size + 1, n_ord), np.int32)
+        onehot[1:][np.flatnonzero(alive), ordk[alive]] = 1
+        cum = np.cumsum(onehot, axis=0)
+        counts = np.count_nonzero(cum[hi] - cum[lo] > 0, axis=1)
+        counts[~alive] = 0
+        best = int(np.argmax(counts))  # the lowest of the most persistent
+        if counts[best] < need:
+            break
+        w = np.zeros(lam.size, bool)
+        w[lo[best]:hi[best]] = True
+        w &= alive
+        members = np.array([c[np.argmin(np.abs(wn[c] - wn[best]))]
+                            for k in np.unique(ordk[w])
+                            for c in [np.flatnonzero(w & (ordk == k))]])
+        w0 = float(np.median(wn[members]))
+        z = float(np.median(-lam[members].real / wn[members]))
+        centre = complex(-z * w0, w0 * math.sqrt(max(1 - z * z, 0.0)))
+        top = members[np.argmax(ordk[members])]
+        out.append(Cluster(centre, [(diagram.orders[ordk[j]], complex(lam[j]))
+                                    for j in sorted(members, key=lambda j: ordk[j])],
+                           np.asarray(sh_l[top]), frequency_only=True))
+        alive[w] = False
+    out.sort(key=lambda c: c.frequency_hz)
+    return out
 
 
 def write_stabilisation_csv(data: dict, path) -> None:
