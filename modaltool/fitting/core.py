@@ -45,7 +45,13 @@ from modaltool.fitting.band import choose_band, fit_band
 from modaltool.fitting.driving_point import driving_point_ok
 from modaltool.fitting.lsfd import frf_model, lsfd
 from modaltool.fitting.mimo import split_repeated
-from modaltool.fitting.orders import default_max_order, diagram_and_clusters, model_orders, pole_rows
+from modaltool.fitting.orders import (
+    default_max_order,
+    diagram_and_clusters,
+    model_orders,
+    pole_rows,
+    scalar_order,
+)
 from modaltool.fitting.picks import Selection, check_settings, frf_digest, same_band
 from modaltool.fitting.processing import record_timing, window_tau
 from modaltool.fitting.provenance import picks_meta, provenance_of
@@ -87,8 +93,10 @@ def fit_modes(frf: FRFSet, *, method: str = "lscf", band: Sequence[float] | None
     near : sequence of float, optional
         Keep the stable pole nearest each of these frequencies (Hz), and only those.
     max_order : int, optional
-        Highest model (denominator) order; by default from the number of peaks (40 … 160).
-        With several references, the matrix orders go to ⌈max_order/n_ref⌉.
+        Highest model (denominator) order; by default from the number of peaks (40 … 160),
+        extended (up to 160) while the top of the stabilisation diagram is still converging
+        (:func:`.orders.band_diagram`). With several references, the matrix orders go to
+        ⌈2·max_order/n_ref⌉.
     references : None, str or sequence of str, optional
         References of the poly-reference pLSCF (:func:`.references.choose_references`):
         by default the inputs, or by reciprocity the fixed sensors of a roving-hammer set
@@ -150,8 +158,12 @@ def fit_modes(frf: FRFSet, *, method: str = "lscf", band: Sequence[float] | None
     inner = (b[0] + margin if b[0] > 0 else 0.0, b[1] - margin)
     spec = frf_model("accelerance", *record_timing(frf), tau_s=window_tau(frf.processing))
     refs, Yp, pcs, est_orders = pole_rows(method, acc, sel, Y, references, orders)
+    est_top = est_orders[-1]
     diagram, clusters, sub_diagrams, est_orders = diagram_and_clusters(
         method, f, Yp, est_orders, inner, spec, max_order_opt is None, pcs, pole_estimate)
+    if pole_estimate is None and est_orders[-1] > est_top:  # the diagram was extended
+        max_order = scalar_order(est_orders[-1], refs.n_ref)
+        orders = model_orders(max_order, method)
     shape_idx = shape_index(n_out, n_in, acc.outputs, acc.inputs)
     lam, report, notes, person, chosen, text = poles_to_fit(
         f, Y, spec, clusters, (diagram, *sub_diagrams), b, inner, digest, acc, sel, picks,

@@ -32,6 +32,121 @@ def default_max_order(f, Y) -> int:
     return int(min(160, max(40, 2 * (2 * n_peaks + 12))))
 
 
+#: the highest order the default reaches, from the peaks or by extension
+ORDER_CAP = 160
+#: the top fraction of a diagram's orders looked at for poles still converging
+TOP_FRACTION = 0.2
+STRONG = ("d", "v", "s")
+#: a track still converging is a mode when its peak is at least this fraction of the data
+TRACK_STRENGTH = 0.3
+#: ... and the diagram is still finding modes when this share of its clusters start late
+LATE_SHARE = 0.25
+
+
+def unconverged_tracks(diagram, clusters, f, Y) -> list:
+    """Modes still converging at the top of a stabilisation diagram, Hz.
+
+    A track is a run of poles stable in frequency and in damping or shape (status ``d``,
+    ``v`` or ``s``) through at least 60 % of the top :data:`TOP_FRACTION` of the orders (at
+    least 4 orders), within one cluster neighbourhood (:func:`~.stabilisation.cluster_poles`).
+    It is a mode still converging when no cluster of the whole diagram (``clusters``) lies
+    within its neighbourhood — it has begun to stabilise but has not yet persisted over enough
+    orders to be a cluster — and when it is strong: its peak ``‖R‖/σ`` (the residues over the
+    rows at its highest order, ``σ = −Re λ``) is at least :data:`TRACK_STRENGTH` of the norm of
+    the data ``Y`` at its frequency. The tracks a high order adds where it fits noise are
+    weaker (under 0.2 on the real frame). Deterministic (the clustering is).
+
+    Parameters
+    ----------
+    diagram : StabilisationDiagram
+    clusters : sequence of Cluster
+        The clusters of ``diagram``.
+    f : ndarray, shape (n_f,)
+        Lines, Hz.
+    Y : ndarray, complex, shape (rows, n_f) or (rows, references, n_f)
+        The data the diagram's poles were estimated from (its residues are in their form).
+
+    Returns
+    -------
+    list of float
+        The tracks' frequencies, Hz, increasing; empty when the top has converged.
+
+    Examples
+    --------
+    A pole of unit residue, stable in frequency and damping over the top orders only:
+
+    >>> from modaltool.fitting.stabilisation import StabilisationDiagram
+    >>> import numpy as np
+    >>> lam = -0.01 * 2 * np.pi * 50 + 2j * np.pi * 50
+    >>> f = np.linspace(1.0, 100.0, 100)
+    >>> Y = (1 / (2j * np.pi * f - lam))[None, :]
+    >>> st = ["o"] * 5 + ["d"] * 4
+    >>> d = StabilisationDiagram(list(range(2, 20, 2)), [np.array([lam])] * 9,
+    ...                          [np.ones((1, 1))] * 9, [[s] for s in st], {}, (1.0, 100.0))
+    >>> [round(x, 3) for x in unconverged_tracks(d, [], f, Y)]
+    [50.0]
+    """
+    from modaltool.fitting.stabilisation import StabilisationDiagram, cluster_poles
+
+    k = len(diagram.orders)
+    t = max(4, int(np.ceil(TOP_FRACTION * k)))
+    if k < t + 1:
+        return []
+    top = StabilisationDiagram(diagram.orders[-t:], diagram.poles[-t:], diagram.shapes[-t:],
+                               diagram.status[-t:], diagram.criteria, diagram.band,
+                               diagram.max_damping)
+    tracks = cluster_poles(top, min_orders=int(np.ceil(0.6 * t)), statuses=STRONG)
+
+    def near(a, b):
+        return abs(a.pole - b.pole) <= max(max(0.003, 0.25 * a.damping_ratio) * abs(a.pole),
+                                           max(0.003, 0.25 * b.damping_ratio) * abs(b.pole))
+
+    rows = Y.reshape(-1, Y.shape[-1])
+    out = []
+    for tr in tracks:
+        if any(near(tr, c) for c in clusters):
+            continue
+        win = np.abs(f - tr.frequency_hz) <= 0.01 * tr.frequency_hz
+        if not win.any():
+            continue
+        data = np.max(np.linalg.norm(rows[:, win], axis=0))
+        if np.linalg.norm(tr.shape) >= TRACK_STRENGTH * max(-tr.pole.real, 1e-12) * data > 0:
+            out.append(tr.frequency_hz)
+    return out
+
+
+def still_converging(diagram, clusters, f, Y) -> bool:
+    """Whether the top of a stabilisation diagram is still converging: a strong pole still
+    stabilising at its top (:func:`unconverged_tracks`) while at least :data:`LATE_SHARE` of
+    its clusters first appear in the top third of its orders (modes still being found as the
+    order grows).
+
+    A diagram whose clusters have long settled is not extended for a strong pole alone (a
+    heavily damped or close mode the higher orders would split), nor for late clusters
+    alone (they are found already)."""
+    if not clusters or len(diagram.orders) < 2:
+        return False
+    o0, o1 = diagram.orders[0], diagram.orders[-1]
+    late = sum(1 for c in clusters if c.members[0][0] > o0 + 2 * (o1 - o0) / 3)
+    return late >= LATE_SHARE * len(clusters) and bool(unconverged_tracks(diagram, clusters, f, Y))
+
+
+def scalar_order(matrix_order: int, n_ref: int) -> int:
+    """The (even) scalar max order whose matrix orders (:func:`.references.matrix_orders`)
+    reach ``matrix_order`` with ``n_ref`` references, at most :data:`ORDER_CAP`; with one
+    reference ``matrix_order`` itself.
+
+    >>> scalar_order(60, 1), scalar_order(107, 3), scalar_order(20, 3)
+    (60, 160, 30)
+    """
+    if n_ref <= 1:
+        return int(matrix_order)
+    from modaltool.fitting.references import FACTOR
+
+    m = int(np.ceil(matrix_order * n_ref / FACTOR))
+    return int(min(ORDER_CAP, m + m % 2))
+
+
 def model_orders(max_order: int, method: str):
     if method == "lscf":
         return list(range(2, max_order + 1, 2))
@@ -72,21 +187,60 @@ def _subbands(f, band):
     return out
 
 
-#: references) have a MAC below this are different modes (a close or repeated pair)
+def band_diagram(method, f, Y, orders, band, *, shift=0.0, pcs=False, poly=False,
+                 extend_to=None):
+    """Stabilisation diagram of one band and its clusters, the orders extended while the top
+    of the diagram is still converging.
+
+    With ``extend_to`` (an order above ``orders[-1]``), while :func:`unconverged_tracks` finds
+    a track at the top, half as many orders again as ``orders`` holds (at least 4, same step)
+    are estimated and appended, up to ``extend_to``; only the new orders are estimated (each
+    order's poles do not depend on the others'). A diagram that has converged costs one look
+    at its top orders.
+
+    Returns
+    -------
+    (StabilisationDiagram, list of Cluster)
+    """
+    mac = SAME_MODE_MAC if poly else None
+    orders = list(orders)
+    per_order = _poles_per_order(method, f, Y, orders, pcs)
+
+    def diagram_of(per_order):
+        d = stabilisation_diagram(per_order, band, max_damping=MAX_DAMPING, sigma_shift=shift,
+                                  repeated_tol=RESOLVABLE if poly else None)
+        return d, cluster_poles(d, shape_mac=mac, repeated_tol=RESOLVABLE)
+
+    d, cl = diagram_of(per_order)
+    if extend_to is None or len(orders) < 2:
+        return d, cl
+    step = orders[-1] - orders[-2]
+    top = min(extend_to, 2 * orders[-1])
+    if top <= orders[-1] or not still_converging(d, cl, f, Y):
+        return d, cl
+    new = list(range(orders[-1] + step, top + 1, step))
+    d, cl = diagram_of(per_order + _poles_per_order(method, f, Y, new, pcs))
+    return d, cl
+
+
+#: two poles whose shapes (residues over rows × references) have a MAC below this are
+#: different modes (a close or repeated pair)
 SAME_MODE_MAC = 0.8
 #: ... if they lie more than this fraction of their half-power half-width ζ|λ| apart; closer, the
 #: pair is one pole of a repeated root
 RESOLVABLE = 0.1
 
 
-def multiband_clusters(method, f, Y, orders, inner, *, auto_order=True, shift=0.0, pcs=False):
+def multiband_clusters(method, f, Y, orders, inner, *, auto_order=True, shift=0.0, pcs=False,
+                       extend_to=None):
     """Stabilisation diagram of the band and clusters pooled over its sub-bands.
 
     Returns the band's diagram (for the report), the pooled clusters (a cluster dropped when it
     lies within the neighbourhood of one that persists over more orders — and, from a
     poly-reference estimate (``Y`` 3-D: rows × references × lines), whose shape it shares)
     and the diagrams of the lower sub-bands (also for the report: the low modes stabilise
-    there).
+    there). ``extend_to``: the band's diagram grows past ``orders`` up to this order while
+    its top is still converging (:func:`band_diagram`); its ``orders`` say how far it went.
     """
     from modaltool.fitting.stabilisation import mac_rows
 
@@ -104,15 +258,14 @@ def multiband_clusters(method, f, Y, orders, inner, *, auto_order=True, shift=0.
         else:
             mo = min(orders[-1], default_max_order(fs, Ys))
             ords = [n for n in orders if n <= max(mo // n_ref, 8 if poly else 2)]
-        per_order = _poles_per_order(method, fs, Ys, ords, pcs)
-        d = stabilisation_diagram(per_order, (inner[0], min(inner[1], keep_hi)),
-                                  max_damping=MAX_DAMPING, sigma_shift=shift,
-                                  repeated_tol=RESOLVABLE if poly else None)
+        d, cl = band_diagram(method, fs, Ys, ords, (inner[0], min(inner[1], keep_hi)),
+                             shift=shift, pcs=pcs, poly=poly,
+                             extend_to=extend_to if diagram is None else None)
         if diagram is None:
             diagram = d
         else:
             subs.append(d)
-        pooled.extend(cluster_poles(d, shape_mac=mac, repeated_tol=RESOLVABLE))
+        pooled.extend(cl)
     pooled.sort(key=lambda c: (-c.n_orders, c.frequency_hz))
     def apart(c, k):
         d = abs(c.pole - k.pole)
@@ -177,11 +330,20 @@ def compress(Y: np.ndarray, *, rel: float = 1e-3) -> tuple:
 
 def diagram_and_clusters(method, f, Yp, orders, inner, spec, auto_order, pcs, pole_estimate):
     """The stabilisation diagram, its clusters (pooled over the sub-bands), the sub-bands'
-    diagrams and the orders: of the pLSCF (or RFP), or of ``pole_estimate`` given."""
+    diagrams and the orders: of the pLSCF (or RFP), or of ``pole_estimate`` given.
+
+    With ``auto_order`` (no ``max_order`` given) the pLSCF's band diagram is extended past
+    ``orders`` while its top is still converging (:func:`band_diagram`), up to
+    :data:`ORDER_CAP` (its matrix order with several references); the orders returned are
+    those the diagram holds."""
     if pole_estimate is None:
+        extend_to = None
+        if auto_order and method == "lscf":
+            extend_to = (matrix_orders([ORDER_CAP], Yp.shape[1])[-1] if Yp.ndim == 3
+                         else ORDER_CAP)
         d, cl, subs = multiband_clusters(method, f, Yp, orders, inner, shift=window_shift(spec),
-                                          auto_order=auto_order, pcs=pcs)
-        return d, cl, subs, orders
+                                          auto_order=auto_order, pcs=pcs, extend_to=extend_to)
+        return d, cl, subs, (orders if extend_to is None else list(d.orders))
     d = stabilisation_diagram(pole_estimate, inner, max_damping=MAX_DAMPING,
                               sigma_shift=window_shift(spec))
     return d, cluster_poles(d), [], [int(po.order) for po in pole_estimate]
