@@ -77,7 +77,7 @@ def unconverged_tracks(diagram, clusters, f, Y) -> list:
 
     >>> from modaltool.fitting.stabilisation import StabilisationDiagram
     >>> import numpy as np
-    >>> lam = -0.01 * 2 * np.pi * 50 + 2j * np.pi * 50
+    >>> lam = 2 * np.pi * 50 * (-0.01 + 1j * np.sqrt(1 - 0.01 ** 2))
     >>> f = np.linspace(1.0, 100.0, 100)
     >>> Y = (1 / (2j * np.pi * f - lam))[None, :]
     >>> st = ["o"] * 5 + ["d"] * 4
