@@ -115,7 +115,7 @@ def unconverged_tracks(diagram, clusters, f, Y) -> list:
     return out
 
 
-def still_converging(diagram, clusters, f, Y) -> bool:
+def still_converging(diagram, clusters, f, Y, covered=()) -> bool:
     """Whether the top of a stabilisation diagram is still converging: a strong pole still
     stabilising at its top (:func:`unconverged_tracks`) while at least :data:`LATE_SHARE` of
     its clusters first appear in the top third of its orders (modes still being found as the
@@ -123,12 +123,14 @@ def still_converging(diagram, clusters, f, Y) -> bool:
 
     A diagram whose clusters have long settled is not extended for a strong pole alone (a
     heavily damped or close mode the higher orders would split), nor for late clusters
-    alone (they are found already)."""
+    alone (they are found already). ``covered``: clusters found elsewhere (the sub-bands),
+    which cover a track as the diagram's own do."""
     if not clusters or len(diagram.orders) < 2:
         return False
     o0, o1 = diagram.orders[0], diagram.orders[-1]
     late = sum(1 for c in clusters if c.members[0][0] > o0 + 2 * (o1 - o0) / 3)
-    return late >= LATE_SHARE * len(clusters) and bool(unconverged_tracks(diagram, clusters, f, Y))
+    return (late >= LATE_SHARE * len(clusters)
+            and bool(unconverged_tracks(diagram, list(clusters) + list(covered), f, Y)))
 
 
 def scalar_order(matrix_order: int, n_ref: int) -> int:
@@ -188,7 +190,7 @@ def _subbands(f, band):
 
 
 def band_diagram(method, f, Y, orders, band, *, shift=0.0, pcs=False, poly=False,
-                 extend_to=None):
+                 extend_to=None, covered=()):
     """Stabilisation diagram of one band and its clusters, the orders extended while the top
     of the diagram is still converging.
 
@@ -196,7 +198,8 @@ def band_diagram(method, f, Y, orders, band, *, shift=0.0, pcs=False, poly=False
     a track at the top, half as many orders again as ``orders`` holds (at least 4, same step)
     are estimated and appended, up to ``extend_to``; only the new orders are estimated (each
     order's poles do not depend on the others'). A diagram that has converged costs one look
-    at its top orders.
+    at its top orders. ``covered``: clusters found elsewhere (the lower sub-bands, where a low
+    mode converges), which a track need not become.
 
     Returns
     -------
@@ -216,7 +219,7 @@ def band_diagram(method, f, Y, orders, band, *, shift=0.0, pcs=False, poly=False
         return d, cl
     step = orders[-1] - orders[-2]
     top = min(extend_to, 2 * orders[-1])
-    if top <= orders[-1] or not still_converging(d, cl, f, Y):
+    if top <= orders[-1] or not still_converging(d, cl, f, Y, covered):
         return d, cl
     new = list(range(orders[-1] + step, top + 1, step))
     d, cl = diagram_of(per_order + _poles_per_order(method, f, Y, new, pcs))
@@ -247,25 +250,29 @@ def multiband_clusters(method, f, Y, orders, inner, *, auto_order=True, shift=0.
     poly = Y.ndim == 3 and method == "lscf"
     n_ref = Y.shape[1] if poly else 1
     mac = SAME_MODE_MAC if poly else None
-    diagram, pooled, subs = None, [], []
-    for lo, hi, keep_hi in _subbands(f, inner):
+    spans = _subbands(f, inner)
+    subs: list = []
+    sub_cl: list = []  # the sub-bands first: a low mode they find is no reason to extend
+    for lo, hi, keep_hi in spans[1:]:
         sel = (f >= lo) & (f <= hi)
-        fs, Ys = (f, Y) if diagram is None else (f[sel], Y[..., sel])
-        if fs.size < 8:
+        if np.count_nonzero(sel) < 8:
             continue
-        if diagram is None or not auto_order:
-            ords = orders
-        else:
-            mo = min(orders[-1], default_max_order(fs, Ys))
+        if auto_order:
+            mo = min(orders[-1], default_max_order(f[sel], Y[..., sel]))
             ords = [n for n in orders if n <= max(mo // n_ref, 8 if poly else 2)]
-        d, cl = band_diagram(method, fs, Ys, ords, (inner[0], min(inner[1], keep_hi)),
-                             shift=shift, pcs=pcs, poly=poly,
-                             extend_to=extend_to if diagram is None else None)
-        if diagram is None:
-            diagram = d
         else:
-            subs.append(d)
-        pooled.extend(cl)
+            ords = orders
+        d, cl = band_diagram(method, f[sel], Y[..., sel], ords, (inner[0], min(inner[1], keep_hi)),
+                             shift=shift, pcs=pcs, poly=poly)
+        subs.append(d)
+        sub_cl.append(cl)
+    diagram, band_cl = None, []
+    if f.size >= 8:
+        diagram, band_cl = band_diagram(method, f, Y, orders,
+                                        (inner[0], min(inner[1], spans[0][2])), shift=shift,
+                                        pcs=pcs, poly=poly, extend_to=extend_to,
+                                        covered=[c for cl in sub_cl for c in cl])
+    pooled = list(band_cl) + [c for cl in sub_cl for c in cl]
     pooled.sort(key=lambda c: (-c.n_orders, c.frequency_hz))
     def apart(c, k):
         d = abs(c.pole - k.pole)
