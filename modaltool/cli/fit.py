@@ -36,7 +36,9 @@ from modaltool.registry import FIT_METHODS
                    "FRF file its whole range).")
 @click.option("--n-modes", type=int, help="Keep the N most significant modes.")
 @click.option("--near", metavar="F1,F2,...", help="Keep the stable pole nearest each frequency, Hz.")
-@click.option("--max-order", type=int, help="Highest model order (default: from the peak count).")
+@click.option("--max-order", type=int,
+              help="Highest model order (default: from the peak count, doubled up to 160 when "
+                   "the stabilisation diagram is still converging at its top).")
 @click.option("--references", metavar="auto|inputs|outputs|none|NAME,...",
               help="References of the poly-reference pLSCF: auto (the inputs, or by "
                    "reciprocity the fixed sensors of a roving-hammer set), a side, none (one "
