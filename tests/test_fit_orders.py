@@ -146,3 +146,9 @@ class TestFitModes:
         mo = O.default_max_order(acc.frequency[sel], acc.H[..., sel].reshape(3, -1))
         assert model.meta["fit"]["max_order"] == mo
         assert model.meta["stabilisation"]["orders"][-1] == mo
+
+
+def test_doctests():
+    import doctest
+
+    assert doctest.testmod(O).failed == 0

@@ -124,7 +124,40 @@ def still_converging(diagram, clusters, f, Y, covered=()) -> bool:
     A diagram whose clusters have long settled is not extended for a strong pole alone (a
     heavily damped or close mode the higher orders would split), nor for late clusters
     alone (they are found already). ``covered``: clusters found elsewhere (the sub-bands),
-    which cover a track as the diagram's own do."""
+    which cover a track as the diagram's own do. A diagram without any cluster is left to the
+    deflation (step 5 of the fit), as before.
+
+    Parameters
+    ----------
+    diagram : StabilisationDiagram
+    clusters : sequence of Cluster
+        The clusters of ``diagram``.
+    f, Y : ndarray
+        Lines (Hz) and the data the poles were estimated from (:func:`unconverged_tracks`).
+    covered : sequence of Cluster
+        Clusters found elsewhere.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    A strong pole stable over the top orders, and one of two clusters first found at order 36
+    of 2 … 40:
+
+    >>> from modaltool.fitting.stabilisation import Cluster, StabilisationDiagram
+    >>> import numpy as np
+    >>> lam = 2 * np.pi * 50 * (-0.01 + 1j * np.sqrt(1 - 0.01 ** 2))
+    >>> f = np.linspace(1.0, 100.0, 100)
+    >>> Y = (1 / (2j * np.pi * f - lam))[None, :]
+    >>> d = StabilisationDiagram(list(range(2, 42, 2)), [np.array([lam])] * 20,
+    ...                          [np.ones((1, 1))] * 20, [["o"]] * 16 + [["s"]] * 4, {},
+    ...                          (1.0, 100.0))
+    >>> early, late = Cluster(-1 + 60j, [(4, 0j)]), Cluster(-1 + 500j, [(36, 0j)])
+    >>> still_converging(d, [early, late], f, Y), still_converging(d, [early] * 4, f, Y)
+    (True, False)
+    """
     if not clusters or len(diagram.orders) < 2:
         return False
     o0, o1 = diagram.orders[0], diagram.orders[-1]
