@@ -61,12 +61,12 @@ SETS = {
         "what": "free spruce plate 1L, one accelerometer, one hammer point (PoliMi soundboards)",
         "data": "plates_spruce_polimi", "plate": 0, "quantity": "mobility",
         "ref_key": "f0s_plate_1L", "ref_from": "the authors' peak-picked frequencies",
-        "scale": 1.0, "bar_found": 27, "match": 0.01, "split_tol": 0.003, "extra_ok": True},
+        "scale": 1.0, "bar_found": 31, "match": 0.01, "split_tol": 0.003, "extra_ok": True},
     "plate_spruce_2L": {
         "what": "free spruce plate 2L, as 1L",
         "data": "plates_spruce_polimi", "plate": 2, "quantity": "mobility",
         "ref_key": "f0s_plate_2L", "ref_from": "the authors' peak-picked frequencies",
-        "scale": 1.0, "bar_found": 21, "match": 0.01, "split_tol": 0.003, "extra_ok": True},
+        "scale": 1.0, "bar_found": 23, "match": 0.01, "split_tol": 0.003, "extra_ok": True},
     "beam_modelab": {
         "what": "beam, 1 accelerometer, hammer at 9 points (ModeLAB example)",
         "ref_hz": [111.99, 306.86, 596.37, 974.14], "ref_from": "ModeLAB Example/modeshapes.png",
