@@ -41,7 +41,7 @@ MIN_PROMINENCE_DB = 20.0
 MAX_PEAKS = 12
 
 
-def phase_turns(f, Y) -> list[tuple[float, float, float]]:
+def phase_turns(f: np.ndarray, Y: np.ndarray) -> list[tuple[float, float, float]]:
     """The clear peaks of the summed power and the phase turn through each.
 
     Parameters
@@ -99,9 +99,22 @@ def phase_turns(f, Y) -> list[tuple[float, float, float]]:
     return out
 
 
-def conjugated(f, Y) -> tuple[bool, list[float]]:
+def conjugated(f: np.ndarray, Y: np.ndarray) -> tuple[bool, list[float]]:
     """Whether the FRFs are in the ``e^(−jωt)`` convention (their phase rises through the clear
     peaks), and the peaks that say so (Hz).
+
+    Parameters
+    ----------
+    f : ndarray, shape (n_f,)
+        Lines, Hz.
+    Y : ndarray, complex, shape (n_frf, n_f)
+        FRFs, any quantity (the band the fit will use).
+
+    Returns
+    -------
+    (bool, list of float)
+        True when :data:`AGREE` of the voting peaks (:func:`phase_turns`, a turn over
+        :data:`MIN_TURN` either way) rise; the rising peaks' frequencies, Hz (else ``[]``).
 
     Examples
     --------
