@@ -49,3 +49,21 @@ def test_refine_keeps_a_wandered_pole_where_it_started(monkeypatch):
     new, _ = refine(f, Y, "accelerance", start)
     assert new[0] == moved[0]
     assert new[1] == start[1]
+
+
+def test_where_a_wandered_pole_went_is_an_arrival_when_no_pole_is_there(monkeypatch):
+    """The pole at 160 Hz carried to 120 Hz stays at 160 Hz; 120 Hz, 20 % from every pole, is
+    an arrival (a peak the start poles did not model: a harmonic's line, on an output-only
+    record). Carried to 100.6 Hz instead, within 1 % of the 100 Hz pole, it is none."""
+    import modaltool.fitting.refine as refine_mod
+    from modaltool.fitting.refine import refine_arrivals
+
+    f = np.arange(50.0, 250.0, 0.5)
+    start = np.array([_pole(100.0, 0.01), _pole(160.0, 0.015)])
+    Y = _accelerance(f, start, [-1j * 1e-3, -1j * 1e-4])
+    for to, arrives in ((120.0, True), (100.6, False)):
+        moved = np.array([_pole(100.0, 0.01), _pole(to, 0.015)])
+        monkeypatch.setattr(refine_mod, "refine_poles", lambda *a, m=moved, **k: m.copy())
+        kept, _, arrivals = refine_arrivals(f, Y, "accelerance", start)
+        assert kept[1] == start[1]
+        assert (arrivals.tolist() == [moved[1]]) if arrives else arrivals.size == 0

@@ -74,7 +74,23 @@ def _blocks(f, lam, spec) -> tuple:
 
 def refine(f, Y, quantity, lam):
     """Refined poles, each kept where the refinement makes it unstable or over-damped, or
-    carries it away from its peak (:func:`wandered`).
+    carries it away from its peak (:func:`wandered`)."""
+    new, wk, _ = refine_arrivals(f, Y, quantity, lam)
+    return new, wk
+
+
+#: a wandered pole's refined place this far (fraction of its frequency, at least WANDER_LINES
+#: lines) from every pole is a peak no pole models: an arrival
+ARRIVAL_APART = 0.01
+
+
+def refine_arrivals(f, Y, quantity, lam):
+    """:func:`refine`, and the arrivals: where the poles that wandered were carried, when
+    no pole lies within :data:`ARRIVAL_APART` (and :data:`WANDER_LINES` lines) of it and it is
+    stable and not over-damped there. The pole that left its peak stays at its start (its peak
+    is not lost); the place it reached is a peak the start poles did not model (a harmonic's
+    line in an output-only record, reached by a pole that had started on a heavily damped
+    mode), which the selection judges in its own band (:mod:`.selection`).
 
     Over many lines (a fine resolution) or many poles the refinement runs block by block:
     each group of poles whose line ranges overlap (at most :data:`MAX_BLOCK`) is refined on its
@@ -103,8 +119,17 @@ def refine(f, Y, quantity, lam):
                 new[g] = refine_poles(f[s], Y[:, s], new[sub], quantity, frf_weights=wk,
                                       free=range(len(g)))[:len(g)]
     zt = true_damping(new, quantity)
-    ok = (new.real < 0) & (zt > 0) & (zt <= MAX_DAMPING) & ~wandered(f, lam, new, quantity)
-    return np.where(ok, new, lam), wk
+    valid = (new.real < 0) & (zt > 0) & (zt <= MAX_DAMPING)
+    away = wandered(f, lam, new, quantity)
+    kept = np.where(valid & ~away, new, lam)
+    fk = np.abs(kept) / (2 * math.pi)
+    arrivals = []
+    for p in new[valid & away]:
+        fp = abs(p) / (2 * math.pi)
+        near = [abs(x - fp) for x in fk] + [abs(abs(a) / (2 * math.pi) - fp) for a in arrivals]
+        if min(near) > max(ARRIVAL_APART * fp, WANDER_LINES * line_spacing(f)):
+            arrivals.append(p)
+    return kept, wk, np.array(arrivals, complex)
 
 
 def wandered(f, start, new, quantity) -> np.ndarray:

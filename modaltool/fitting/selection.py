@@ -24,7 +24,7 @@ from modaltool.fitting.orders import compress, default_max_order, multiband_clus
 from modaltool.fitting.picks import AUTOMATIC, automatic_picks, resolve_picks
 from modaltool.fitting.processing import MAX_DAMPING, true_damping, window_shift
 from modaltool.fitting.references import matrix_orders
-from modaltool.fitting.refine import near_lines, refine, refine_eliminate
+from modaltool.fitting.refine import near_lines, refine, refine_arrivals, refine_eliminate
 from modaltool.fitting.select import eliminate, noise_weights
 from modaltool.model.modal import mpc
 
@@ -234,7 +234,20 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
         taken.append(float(fp))
         zmax = min(MAX_DAMPING, DAMPING_ABOVE * float(np.median(true_damping(lam, quantity))))
     if taken:
-        lam, _ = refine(f, Y, quantity, lam)
+        lam, _, arrivals = refine_arrivals(f, Y, quantity, lam)
+        # where a pole taken back was carried (it stays where it started): a peak of its own
+        # when its band needs it, as a cluster taken back
+        fit1 = lsfd(f, Y, lam, quantity)
+        added = []
+        for p in arrivals:
+            cand = np.append(lam, p)
+            res = np.vstack([fit1.residues, np.zeros((1, Y.shape[0]), complex)])
+            F, snr = local_share(f, Y, cand, quantity, wk, cand.size - 1, res, shift=shift)
+            if F >= LOCAL_F_MIN and snr >= SOFT_SNR:
+                added.append(p)
+        if added:
+            lam, _ = refine(f, Y, quantity, np.concatenate([lam, added]))
+            taken += [float(abs(p) / (2 * math.pi)) for p in added]
     return lam[np.argsort(np.abs(lam))], sorted(taken)
 
 
