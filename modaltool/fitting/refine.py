@@ -123,7 +123,7 @@ def refine_arrivals(f, Y, quantity, lam):
     away = wandered(f, lam, new, quantity)
     kept = np.where(valid & ~away, new, lam)
     fk = np.abs(kept) / (2 * math.pi)
-    arrivals = []
+    arrivals: list[complex] = []
     for p in new[valid & away]:
         fp = abs(p) / (2 * math.pi)
         near = [abs(x - fp) for x in fk] + [abs(abs(a) / (2 * math.pi) - fp) for a in arrivals]
