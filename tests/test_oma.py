@@ -163,6 +163,7 @@ class TestFitOutputOnly:
                                         "2:50", "-o", str(out)])
         assert res.exit_code == 0, res.output
         assert read_report(out).meta["fit"]["pole_estimator"] == "SSI-cov"
+        assert ", ssi, band 2-50 Hz" in res.stdout.splitlines()[0]  # the estimator, not "lscf"
         for extra in (["--ringdown"], []):
             res = CliRunner().invoke(main, ["fit", "--ssi", str(path)] + extra)
             assert res.exit_code == 2 and "--ssi takes --output-only" in res.output

@@ -149,7 +149,9 @@ def ringdown_job(path, *, kind: str = "ringdown", out=None, out_dir=None, inputs
     header, rows, js = mode_rows(model)
     fm = model.meta["fit"]
     return {"file": str(path), "output": None if target is None else str(target),
-            "input_kind": model.meta["input_kind"], "method": model.method,
+            "input_kind": model.meta["input_kind"],
+            # the pole estimator: SSI-cov's poles go through the same validation and LSFD
+            "method": "ssi" if fm.get("pole_estimator") == "SSI-cov" else model.method,
             "band_hz": list(model.band), "fit_error": fm.get("fit_error"),
             "worst_coherence": worst_coherence(fm.get("coherence_in_band")),
             "coherence": fm.get("coherence_in_band"),
