@@ -35,11 +35,12 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
 
 
-def child(argv) -> tuple:
-    """Wall and CPU (user + system) time of a child process, s."""
+def child(argv, env=None) -> tuple:
+    """Wall and CPU (user + system) time of a child process (with environment ``env``, or
+    this one's), s."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    proc = subprocess.run(argv, capture_output=True, text=True)
+    proc = subprocess.run(argv, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:

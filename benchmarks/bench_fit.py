@@ -26,9 +26,6 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402  (the variable must be set before numpy is imported)
-import platform
-import resource
-import subprocess
 import sys
 import tempfile
 import time
@@ -37,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from _timing import child, machine  # noqa: E402  (benchmarks/, the script's folder)
 from modaltool.model.capture import Channel
 from modaltool.fitting import fit_modes
 from modaltool.measure.frf import FRFSet
@@ -153,32 +151,6 @@ def run_sdypy(frf, model):
     return dt, e
 
 
-def machine() -> str:
-    cpu = platform.processor() or "?"
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return f"{os.cpu_count()} CPUs (nproc), {cpu}, Python {platform.python_version()}, numpy {np.__version__}"
-
-
-def child_cpu(argv, env=None) -> tuple:
-    """Wall time and CPU time (user + system) of a child process, s."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    proc = subprocess.run(argv, capture_output=True, text=True, env=env)
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    if proc.returncode != 0:
-        raise RuntimeError(f"{argv} exited {proc.returncode}: {proc.stderr[-400:]}")
-    return wall, cpu
-
-
 PEER_MAIN = """
 import sys, warnings
 import numpy as np
@@ -242,7 +214,7 @@ def whole_process(frf, model, seed, repeat) -> dict:
                 runs = []
                 for k in range(repeat + 1):
                     (Path(tmp) / "r.yaml").unlink(missing_ok=True)
-                    runs.append(child_cpu(argv, env))
+                    runs.append(child(argv, env))
                 w, c = min(r[0] for r in runs[1:]), min(r[1] for r in runs[1:])
                 if best is None or c < best[1]:
                     best = (w, c)
@@ -273,7 +245,7 @@ def small_file(repeat) -> dict:
             runs = []
             for _ in range(repeat + 1):
                 (Path(tmp) / "r.yaml").unlink(missing_ok=True)
-                runs.append(child_cpu(argv, user_env()))
+                runs.append(child(argv, user_env()))
             rows[name] = (min(r[0] for r in runs[1:]), min(r[1] for r in runs[1:]))
     return rows
 

@@ -33,7 +33,8 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from bench_fit import child_cpu, machine, pick_stable, user_env  # noqa: E402
+from _timing import child, machine  # noqa: E402
+from bench_fit import pick_stable, user_env  # noqa: E402
 from real_data import SETS, load, present, score  # noqa: E402
 
 TCP_MODEL = HERE.parent / "tests" / "data" / "tcp_xy_model.yaml"
@@ -83,7 +84,7 @@ def best_of(argv, env, repeat, cleanup=None):
     for _ in range(repeat + 1):
         if cleanup:
             cleanup()
-        runs.append(child_cpu(argv, env))
+        runs.append(child(argv, env))
     return min(r[0] for r in runs[1:]), min(r[1] for r in runs[1:])
 
 
