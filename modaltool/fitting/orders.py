@@ -18,6 +18,7 @@ from modaltool.fitting.plscf import plscf
 from modaltool.fitting.processing import MAX_DAMPING, window_shift
 from modaltool.fitting.references import choose_references, matrix_orders
 from modaltool.fitting.stabilisation import (
+    StabilisationDiagram,
     cluster_poles,
     frequency_clusters,
     stabilisation_diagram,
@@ -36,10 +37,18 @@ def default_max_order(f, Y) -> int:
     return int(min(160, max(40, 2 * (2 * n_peaks + 12))))
 
 
+def neighbours(a, b) -> bool:
+    """Whether two clusters lie within either's neighbourhood, ``max(0.3 %, ζ/4)`` of its
+    ``|λ|`` (:func:`~.stabilisation.cluster_poles`'s): one mode, unless their shapes say two."""
+    return abs(a.pole - b.pole) <= max(max(0.003, 0.25 * a.damping_ratio) * abs(a.pole),
+                                       max(0.003, 0.25 * b.damping_ratio) * abs(b.pole))
+
+
 #: the highest order the default reaches, from the peaks or by extension
 ORDER_CAP = 160
 #: the top fraction of a diagram's orders looked at for poles still converging
 TOP_FRACTION = 0.2
+#: the statuses of a track still converging: stable in frequency and in damping or shape
 STRONG = ("d", "v", "s")
 #: a track still converging is a mode when its peak is at least this fraction of the data
 TRACK_STRENGTH = 0.3
@@ -90,8 +99,6 @@ def unconverged_tracks(diagram, clusters, f, Y) -> list:
     >>> [round(x, 3) for x in unconverged_tracks(d, [], f, Y)]
     [50.0]
     """
-    from modaltool.fitting.stabilisation import StabilisationDiagram, cluster_poles
-
     k = len(diagram.orders)
     t = max(4, int(np.ceil(TOP_FRACTION * k)))
     if k < t + 1:
@@ -100,15 +107,10 @@ def unconverged_tracks(diagram, clusters, f, Y) -> list:
                                diagram.status[-t:], diagram.criteria, diagram.band,
                                diagram.max_damping)
     tracks = cluster_poles(top, min_orders=int(np.ceil(0.6 * t)), statuses=STRONG)
-
-    def near(a, b):
-        return abs(a.pole - b.pole) <= max(max(0.003, 0.25 * a.damping_ratio) * abs(a.pole),
-                                           max(0.003, 0.25 * b.damping_ratio) * abs(b.pole))
-
     rows = Y.reshape(-1, Y.shape[-1])
     out = []
     for tr in tracks:
-        if any(near(tr, c) for c in clusters):
+        if any(neighbours(tr, c) for c in clusters):
             continue
         win = np.abs(f - tr.frequency_hz) <= 0.01 * tr.frequency_hz
         if not win.any():
@@ -231,12 +233,12 @@ def band_diagram(method, f, Y, orders, band, *, shift=0.0, pcs=False, poly=False
     """Stabilisation diagram of one band and its clusters, the orders extended while the top
     of the diagram is still converging.
 
-    With ``extend_to`` (an order above ``orders[-1]``), while :func:`unconverged_tracks` finds
-    a track at the top, half as many orders again as ``orders`` holds (at least 4, same step)
-    are estimated and appended, up to ``extend_to``; only the new orders are estimated (each
-    order's poles do not depend on the others'). A diagram that has converged costs one look
-    at its top orders. ``covered``: clusters found elsewhere (the lower sub-bands, where a low
-    mode converges), which a track need not become.
+    With ``extend_to`` (an order above ``orders[-1]``), when the top is still converging
+    (:func:`still_converging`), the orders are doubled once, at most to ``extend_to`` (same
+    step); only the new orders are estimated (each order's poles do not depend on the
+    others'). A diagram that has converged costs one look at its top orders. ``covered``:
+    clusters found elsewhere (the lower sub-bands, where a low mode converges), which a track
+    need not become.
 
     Returns
     -------
@@ -312,10 +314,9 @@ def multiband_clusters(method, f, Y, orders, inner, *, auto_order=True, shift=0.
     pooled = list(band_cl) + [c for cl in sub_cl for c in cl]
     pooled.sort(key=lambda c: (-c.n_orders, c.frequency_hz))
     def apart(c, k):
-        d = abs(c.pole - k.pole)
-        if d > max(max(0.003, 0.25 * c.damping_ratio) * abs(c.pole),
-                   max(0.003, 0.25 * k.damping_ratio) * abs(k.pole)):
+        if not neighbours(c, k):
             return True
+        d = abs(c.pole - k.pole)
         # another shape, far enough for the LSFD to tell the two apart (closer: one pole,
         # whose residue matrix of rank two says it is a repeated root, _split_repeated)
         return (mac is not None and mac_rows(c.shape, k.shape) < mac

@@ -122,13 +122,14 @@ def refine_arrivals(f, Y, quantity, lam):
     valid = (new.real < 0) & (zt > 0) & (zt <= MAX_DAMPING)
     away = wandered(f, lam, new, quantity)
     kept = np.where(valid & ~away, new, lam)
-    fk = np.abs(kept) / (2 * math.pi)
+    taken = list(np.abs(kept) / (2 * math.pi))  # the poles, then the arrivals
+    lines = WANDER_LINES * line_spacing(f)
     arrivals: list[complex] = []
     for p in new[valid & away]:
         fp = abs(p) / (2 * math.pi)
-        near = [abs(x - fp) for x in fk] + [abs(abs(a) / (2 * math.pi) - fp) for a in arrivals]
-        if min(near) > max(ARRIVAL_APART * fp, WANDER_LINES * line_spacing(f)):
+        if min(abs(x - fp) for x in taken) > max(ARRIVAL_APART * fp, lines):
             arrivals.append(p)
+            taken.append(fp)
     return kept, wk, np.array(arrivals, complex)
 
 

@@ -186,8 +186,10 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
     0.7) and it is not heavily damped beside the kept modes (ζ ≤ 5× their median). A cluster
     stable in frequency only (:func:`.stabilisation.frequency_clusters`: a shoulder whose
     damping wanders from order to order) is judged so too, once its refined half-power
-    bandwidth spans :data:`FREQUENCY_ONLY_LINES` lines. What it
-    takes back still goes through the quality model. Returns the poles (sorted) and the
+    bandwidth spans :data:`FREQUENCY_ONLY_LINES` lines. Where the refinement that follows
+    carries a pole taken back away (:func:`.refine.refine_arrivals`: it stays where it
+    started), the place it reached is judged the same way and added if its band needs it. What
+    it takes back still goes through the quality model. Returns the poles (sorted) and the
     frequencies taken back (Hz)."""
     from modaltool.fitting.quality import DAMPING_ABOVE, LOCAL_F_MIN, SOFT_MPC, SOFT_SNR, local_share
 
@@ -201,6 +203,13 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
     wk = noise_weights(f, Y, lam, quantity, fit=fit0)
     res0 = fit0.residues
     zmax = min(MAX_DAMPING, DAMPING_ABOVE * float(np.median(true_damping(lam, quantity))))
+
+    def needed(p, residues):  # pole p beside lam (global residues): its own band needs it
+        cand = np.append(lam, p)
+        res = np.vstack([residues, np.zeros((1, Y.shape[0]), complex)])
+        F, snr = local_share(f, Y, cand, quantity, wk, cand.size - 1, res, shift=shift)
+        return F >= LOCAL_F_MIN and snr >= SOFT_SNR
+
     for c in sorted(clusters, key=lambda c: (c.frequency_only, -c.n_orders)):
         fc = c.frequency_hz
         fr = np.abs(lam) / (2 * math.pi)
@@ -221,30 +230,21 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
                                  or _peak_rise(f[s], Y[:, s], lam[fixed], quantity, fp)
                                  < FREQUENCY_ONLY_RISE):
             continue  # narrow (a blip, a line), or no peak of its own: not a shoulder
-        cand = np.append(lam, p)
-        res = np.vstack([res0, np.zeros((1, Y.shape[0]), complex)])
-        F, snr = local_share(f, Y, cand, quantity, wk, cand.size - 1, res, shift=shift)
-        if not (F >= LOCAL_F_MIN and snr >= SOFT_SNR):
+        if not needed(p, res0):
             continue
         r = lsfd(f[s], Y[:, s], np.concatenate([[p], lam[fixed]]), quantity).residues[0]
         if len(idx) >= 2 and mpc(r[idx]) < SOFT_MPC:
             continue
-        lam = cand
-        res0 = res
+        lam = np.append(lam, p)
+        res0 = np.vstack([res0, np.zeros((1, Y.shape[0]), complex)])
         taken.append(float(fp))
         zmax = min(MAX_DAMPING, DAMPING_ABOVE * float(np.median(true_damping(lam, quantity))))
     if taken:
         lam, _, arrivals = refine_arrivals(f, Y, quantity, lam)
         # where a pole taken back was carried (it stays where it started): a peak of its own
         # when its band needs it, as a cluster taken back
-        fit1 = lsfd(f, Y, lam, quantity)
-        added = []
-        for p in arrivals:
-            cand = np.append(lam, p)
-            res = np.vstack([fit1.residues, np.zeros((1, Y.shape[0]), complex)])
-            F, snr = local_share(f, Y, cand, quantity, wk, cand.size - 1, res, shift=shift)
-            if F >= LOCAL_F_MIN and snr >= SOFT_SNR:
-                added.append(p)
+        residues = lsfd(f, Y, lam, quantity).residues if arrivals.size else None
+        added = [p for p in arrivals if needed(p, residues)]
         if added:
             lam, _ = refine(f, Y, quantity, np.concatenate([lam, added]))
             taken += [float(abs(p) / (2 * math.pi)) for p in added]
