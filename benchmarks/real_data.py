@@ -97,7 +97,7 @@ SETS = {
         "ref_from": "the author's PolyMAX poles of all 74 points (src/main.py); one hammer point "
                     "need not excite them all; the list lacks a mode near 39.6 Hz (a peak in "
                     "every channel of this file and in the sum of all 222 FRFs)",
-        "scale": 1.0, "bar_found": 12, "match": 0.005, "extra_ok": True},
+        "scale": 1.0, "bar_found": 13, "match": 0.005, "extra_ok": True},
     "plane_uliege_time": {
         "what": "the frame from its time records (the last hit each file kept: force + 3 "
                 "accelerations, 512 Hz, 8 s), FRFs by modaltool, one hit per hammer point",

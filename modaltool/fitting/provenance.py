@@ -89,8 +89,8 @@ class FitProvenance:
     matrix_orders : (int, int) or None
         With several references, the matrix orders of the poly-reference estimate.
     merged_split_poles_hz, recovered_locally_hz, noise_poles_hz : tuple of float
-        Peaks whose split poles were merged, clusters taken back in their own band, poles
-        dropped as noise, Hz (6 digits).
+        Peaks whose split poles were merged, clusters taken back in their own band (and close
+        partners, :mod:`.partners`), poles dropped as noise, Hz (6 digits).
     picks : dict or None
         A person's picks: their file, who picked, how many poles.
     extra : mapping

@@ -21,6 +21,7 @@ from modaltool.fitting.checks import (
 from modaltool.fitting.lsfd import lsfd, refine_poles
 from modaltool.fitting.mimo import participation
 from modaltool.fitting.orders import compress, default_max_order, multiband_clusters
+from modaltool.fitting.partners import close_partners
 from modaltool.fitting.picks import AUTOMATIC, automatic_picks, resolve_picks
 from modaltool.fitting.processing import MAX_DAMPING, true_damping, window_shift
 from modaltool.fitting.references import matrix_orders
@@ -61,7 +62,8 @@ def _merge_split(f, Y, quantity, lam, *, n_modes, shape_idx, dims=None, rounds=3
     return lam, merged_all
 
 
-def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, dims=None, refs=None):
+def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, dims=None, refs=None,
+            diagrams=()):
     """Cluster centres → validated, refined poles.
 
     Returns
@@ -99,6 +101,9 @@ def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, dims=No
         if n_modes is None:
             lam, notes["recovered_hz"] = _recover_local(f, Y, quantity, lam, clusters,
                                                         shape_idx=shape_idx, band=band)
+            lam, partners = close_partners(f, Y, quantity, lam, diagrams, shape_idx=shape_idx,
+                                           band=band)
+            notes["recovered_hz"] = sorted(notes["recovered_hz"] + partners)
         return lam, np.ones(lam.size, bool), notes
     # --near: the validated mode at each frequency, else a stable cluster there that passes the
     # validation once refined with the others; never the nearest pole far away
@@ -309,7 +314,8 @@ def poles_to_fit(f, Y, spec, clusters, diagrams, b, inner, digest, acc, sel, pic
     else:
         lam, report, notes = _select(f, Y, spec, clusters, n_modes=n_modes, near=near,
                                      shape_idx=shape_idx, band=inner,
-                                     dims=(acc.n_out, acc.n_in), refs=refs)
+                                     dims=(acc.n_out, acc.n_in), refs=refs,
+                                     diagrams=diagrams)
     lam, report, noise_hz, text = _drop_noise_poles(f, acc.fit_coherence, sel, lam, report,
                                                     near or person)
     notes["noise_poles_hz"] = list(notes.get("noise_poles_hz") or []) + noise_hz

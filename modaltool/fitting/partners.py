@@ -1,0 +1,252 @@
+"""Close partners: the second mode of a close pair that the clustering took as the first's
+scatter (step 4 of :func:`~modaltool.fitting.core.fit_modes`, after the local recovery).
+
+Two modes a few lines apart (0.3 % on a lab frame's 125.2 / 125.6 Hz pair, one hammer point
+and three sensors) lie inside one cluster's neighbourhood in the complex plane: the stable
+clustering keeps one pole per order and drops the other as scatter, and the kept pole sits
+between the two, too damped (0.45 % where either mode has 0.3-0.4 %). The diagram still shows
+the pair: from some order on it holds **two pole series side by side at the same orders**. A
+single mode's scatter does not make a second series that persists; a single peak fitted by two
+poles does make one, but its two residues are a pair turned in phase the opposite ways about
+the single pole's (their imaginary parts cancel to make one peak), which two lightly damped
+modes are not.
+
+A kept pole's partner is therefore taken when
+
+- a diagram holds a second series beside the pole (:func:`twin_series`) over a third of its
+  orders (:data:`SERIES_SHARE`), more than :data:`APART_LINES` lines from the kept pole at
+  each order and from every other kept pole;
+- refined as a pair with it (the other poles fixed), both stay where they started
+  (:func:`~.refine.wandered`), stable, not over-damped, still :data:`APART_LINES` lines apart;
+- both residues' lines lie within :data:`MAX_ROTATION` of the single pole's
+  (:func:`residue_rotation`);
+- the shapes differ by more than the noise allows (at least two FRFs: one FRF cannot show two
+  shapes), both are not complex (MPC ≥ 0.7);
+- and its own band needs the new pole (F ≥ 25, ≥ 5 noise levels:
+  :func:`~.quality.local_share`).
+
+What is taken still goes through the quality model.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from modaltool.fitting.checks import line_spacing
+from modaltool.fitting.lsfd import lsfd, refine_poles
+from modaltool.fitting.processing import MAX_DAMPING, true_damping, window_shift
+from modaltool.fitting.refine import near_lines, refine, wandered
+from modaltool.fitting.select import noise_weights
+from modaltool.fitting.stabilisation import mac_rows
+from modaltool.model.modal import mpc
+
+__all__ = ["twin_series", "residue_rotation", "close_partners", "SERIES_SHARE", "APART_LINES",
+           "MAX_ROTATION"]
+
+#: the share of a diagram's orders the second series must span
+SERIES_SHARE = 1.0 / 3.0
+#: the two poles of a pair are at least this many lines apart (resolved by the record)
+APART_LINES = 2.0
+#: the largest angle (degrees) between a partner's residue line and the single pole's
+MAX_ROTATION = 20.0
+#: the series' poles lie within this fraction of their median frequency (the clustering's
+#: neighbourhood)
+SERIES_TOL = 0.003
+#: statuses a series pole may have: stable in frequency and in damping or shape
+SERIES_STATUSES = ("s", "d", "v")
+#: a series is looked for within this fraction of the kept pole's frequency (at least
+#: WINDOW_LINES lines); farther, a second mode makes a cluster of its own
+WINDOW = 0.01
+WINDOW_LINES = 3.0
+#: the shapes of a pair differ when 1 − MAC exceeds this many times 1/snr² (what noise alone
+#: gives two estimates of one shape)
+DISTINCT_NOISE = 9.0
+
+
+def twin_series(diagram, f0: float, df: float, *, share: float = SERIES_SHARE) -> complex | None:
+    """The second pole series beside the frequency ``f0`` in a stabilisation diagram, or None.
+
+    At each order, of the poles within :data:`WINDOW` (at least :data:`WINDOW_LINES` lines) of
+    ``f0`` with a status in :data:`SERIES_STATUSES`, the one nearest ``f0`` is the kept pole's
+    and the nearest of the others that lies :data:`APART_LINES` lines or more from it is the
+    twin. The twins within :data:`SERIES_TOL` of their median frequency make the series, when
+    they span ``share`` of the diagram's orders (at least 3).
+
+    Parameters
+    ----------
+    diagram : StabilisationDiagram
+    f0 : float
+        The kept pole's frequency, Hz.
+    df : float
+        The line spacing, Hz.
+    share : float
+        The share of the diagram's orders the series must span.
+
+    Returns
+    -------
+    complex or None
+        The series' median pole (median frequency and damping, rad/s).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace as D
+    >>> def pole(f, z):
+    ...     w = 2 * np.pi * f
+    ...     return complex(-z * w, w * np.sqrt(1 - z * z))
+    >>> orders = list(range(2, 42, 2))
+    >>> poles = [np.array([pole(100.0, 0.004)] + ([pole(99.6, 0.003)] if n > 20 else []))
+    ...          for n in orders]
+    >>> d = D(orders=orders, poles=poles, status=[["s"] * p.size for p in poles])
+    >>> p = twin_series(d, 100.0, 0.1)   # 10 of 20 orders: half
+    >>> round(abs(p) / (2 * np.pi), 2), round(-p.real / abs(p), 4)
+    (99.6, 0.003)
+    >>> twin_series(d, 100.0, 0.1, share=0.6) is None
+    True
+    """
+    window = max(WINDOW * f0, WINDOW_LINES * df)
+    twins = []
+    for lam, st in zip(diagram.poles, diagram.status, strict=True):
+        fr = np.abs(lam) / (2 * math.pi)
+        idx = [i for i, s in enumerate(st) if s in SERIES_STATUSES and abs(fr[i] - f0) <= window]
+        if len(idx) < 2:
+            continue
+        own = min(idx, key=lambda i: abs(fr[i] - f0))
+        others = [i for i in idx if abs(fr[i] - fr[own]) >= APART_LINES * df]
+        if others:
+            twins.append(lam[min(others, key=lambda i: abs(fr[i] - f0))])
+    need = max(3, int(math.ceil(share * len(diagram.orders))))
+    if len(twins) < need:
+        return None
+    tw = np.array(twins)
+    wn = np.abs(tw)
+    mid = float(np.median(wn))
+    tw = tw[np.abs(wn - mid) <= SERIES_TOL * mid]
+    if tw.size < need:
+        return None
+    w = float(np.median(np.abs(tw)))
+    z = float(np.median(-tw.real / np.abs(tw)))
+    return complex(-z * w, w * math.sqrt(max(1.0 - z * z, 0.0)))
+
+
+def _line_deg(r) -> float:
+    """The angle (degrees, in (−90, 90]) of the line a complex vector's entries lie along:
+    half the angle of ``Σ r²`` (each entry weighted by its magnitude squared)."""
+    return 0.5 * math.degrees(float(np.angle(np.sum(np.asarray(r, complex) ** 2))))
+
+
+def residue_rotation(a, b) -> float:
+    """The angle (degrees, 0-90) between the lines in the complex plane along which two
+    residue vectors' entries lie.
+
+    A lightly damped mode's residues lie along one line (the imaginary axis for a normal mode's
+    receptance residues); two poles fitted to one peak have residues turned the opposite ways
+    about it, by tens of degrees.
+
+    Examples
+    --------
+    >>> round(residue_rotation([1j, -0.5j], [2j, -1j]), 6)
+    0.0
+    >>> round(residue_rotation([1j, -0.5j], [1 + 1j, -0.5 - 0.5j]), 6)
+    45.0
+    """
+    d = abs(_line_deg(a) - _line_deg(b)) % 180.0
+    return min(d, 180.0 - d)
+
+
+def _close(lam, df) -> int:
+    """How many neighbouring poles lie less than :data:`APART_LINES` lines apart."""
+    fn = np.sort(np.abs(lam)) / (2 * math.pi)
+    return int(np.count_nonzero(np.diff(fn) < APART_LINES * df))
+
+
+def close_partners(f, Y, quantity, lam, diagrams, *, shape_idx, band) -> tuple:
+    """The kept poles ``lam`` with the close partners the data show (module docstring).
+
+    Parameters
+    ----------
+    f : ndarray, shape (n_f,)
+        Lines, Hz.
+    Y : ndarray, complex, shape (n_frf, n_f)
+    quantity : str or FRFModel
+    lam : ndarray, complex
+        The poles kept so far (rad/s).
+    diagrams : sequence of StabilisationDiagram
+    shape_idx : sequence of int or None
+        The FRFs a shape is read from (None: all).
+    band : (float, float)
+        The fitted band, Hz.
+
+    Returns
+    -------
+    lam : ndarray, complex
+        The poles, partners added (sorted by frequency).
+    added : list of float
+        The partners' frequencies, Hz.
+    """
+    from modaltool.fitting.quality import DAMPING_ABOVE, LOCAL_F_MIN, SOFT_MPC, SOFT_SNR, local_share
+
+    idx = list(shape_idx) if shape_idx is not None else list(range(Y.shape[0]))
+    if lam.size == 0 or len(idx) < 2 or not diagrams:
+        return lam, []
+    df = line_spacing(f)
+    shift = window_shift(quantity)
+    zmax = min(MAX_DAMPING, DAMPING_ABOVE * float(np.median(true_damping(lam, quantity))))
+    wk = None
+    added: list = []
+    start = lam.copy()
+    for i0 in range(start.size):
+        f0 = abs(start[i0]) / (2 * math.pi)
+        fr = np.abs(lam) / (2 * math.pi)
+        i = int(np.argmin(np.abs(fr - f0)))
+        twins = [p for d in diagrams if d.band[0] <= f0 <= d.band[1]
+                 for p in [twin_series(d, f0, df)] if p is not None]
+        if not twins:
+            continue
+        p0 = twins[0]
+        rest = np.delete(fr, i)
+        if rest.size and np.min(np.abs(rest - abs(p0) / (2 * math.pi))) < APART_LINES * df:
+            continue  # another kept pole's
+        s = near_lines(f, np.array([p0, lam[i]]), quantity)
+        lo, hi = f[s][0], f[s][-1]
+        fixed = [j for j in range(lam.size)
+                 if j != i and lo - (hi - lo) <= fr[j] <= hi + (hi - lo)]
+        if wk is None:
+            wk = noise_weights(f, Y, lam, quantity)
+        trial = np.concatenate([[p0, lam[i]], lam[fixed]])
+        pair = refine_poles(f[s], Y[:, s], trial, quantity, frf_weights=wk, free=[0, 1])[:2]
+        fp = np.abs(pair) / (2 * math.pi)
+        zp = true_damping(pair, quantity)
+        if (wandered(f, trial[:2], pair, quantity).any() or np.any(pair.real >= 0)
+                or np.any(zp <= 0) or np.any(zp > zmax)
+                or abs(fp[0] - fp[1]) < APART_LINES * df
+                or not band[0] <= fp[0] <= band[1]
+                or (fixed and np.min(np.abs(fr[fixed] - fp[0])) < APART_LINES * df)):
+            continue
+        r = lsfd(f[s], Y[:, s], np.concatenate([pair, lam[fixed]]), quantity).residues
+        single = lsfd(f[s], Y[:, s], np.concatenate([[lam[i]], lam[fixed]]), quantity).residues[0]
+        ra, rb = r[0][idx], r[1][idx]
+        if (mpc(ra) < SOFT_MPC or mpc(rb) < SOFT_MPC
+                or max(residue_rotation(ra, single[idx]), residue_rotation(rb, single[idx]))
+                > MAX_ROTATION):
+            continue
+        cand = lam.copy()
+        cand[i] = pair[1]
+        cand = np.append(cand, pair[0])
+        res = lsfd(f, Y, cand, quantity).residues
+        F, snr = local_share(f, Y, cand, quantity, wk, cand.size - 1, res, shift=shift)
+        _, snr_b = local_share(f, Y, cand, quantity, wk, i, res, shift=shift)
+        if not (F >= LOCAL_F_MIN and snr >= SOFT_SNR):
+            continue
+        if 1.0 - mac_rows(ra, rb) < DISTINCT_NOISE / min(snr, snr_b) ** 2:
+            continue  # one shape, as far as the noise tells
+        lam = cand
+        added.append(float(fp[0]))
+    if added:
+        new, _ = refine(f, Y, quantity, lam)
+        if _close(new, df) <= _close(lam, df):  # the joint refinement keeps the pairs apart
+            lam = new
+        else:
+            lam, added = start, []
+    return lam[np.argsort(np.abs(lam))], sorted(added)

@@ -1,0 +1,157 @@
+"""Close partners (fitting/partners.py): the second mode of a close pair that the stable
+clustering took as the first's scatter, found from a second pole series in the diagram and
+taken only when the data show two modes."""
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from modaltool.fitting.partners import (
+    APART_LINES,
+    MAX_ROTATION,
+    SERIES_SHARE,
+    close_partners,
+    residue_rotation,
+    twin_series,
+)
+
+
+def _pole(f_hz, zeta):
+    w = 2 * math.pi * f_hz
+    return complex(-zeta * w, w * math.sqrt(1 - zeta * zeta))
+
+
+def _diagram(rows, band=(100.0, 150.0), status="s"):
+    """A diagram from rows of (f, ζ) per order (orders 2, 4, ...)."""
+    poles = [np.array([_pole(fz, z) for fz, z in row]) for row in rows]
+    return SimpleNamespace(orders=list(range(2, 2 * len(rows) + 2, 2)), poles=poles,
+                           status=[[status] * p.size for p in poles], band=band)
+
+
+def test_a_second_series_over_a_third_of_the_orders():
+    rows = [[(125.6, 0.004)] + ([(125.2 + 0.01 * (n % 2), 0.003)] if n >= 20 else [])
+            for n in range(30)]
+    p = twin_series(_diagram(rows), 125.6, 0.125)
+    assert p is not None
+    assert abs(p) / (2 * math.pi) == pytest.approx(125.205, abs=0.006)
+    assert -p.real / abs(p) == pytest.approx(0.003, rel=1e-9)
+    # 10 of 30 orders is a third; 9 of 29 is not
+    assert SERIES_SHARE == pytest.approx(1 / 3)
+    assert twin_series(_diagram(rows[:-1]), 125.6, 0.125) is None
+
+
+@pytest.mark.parametrize("twin_hz, why", [(125.45, "1.2 lines from the kept pole"),
+                                          (127.0, "beyond the 1 % window")])
+def test_no_series_too_near_or_too_far(twin_hz, why):
+    rows = [[(125.6, 0.004), (twin_hz, 0.003)] for n in range(30)]
+    assert APART_LINES == 2.0
+    assert twin_series(_diagram(rows), 125.6, 0.125) is None, why
+
+
+def test_scattered_twins_make_no_series():
+    """Second poles at the same orders but wandering 0.6 % (over SERIES_TOL): scatter."""
+    rows = [[(125.6, 0.004), ((124.95, 126.3)[n % 2], 0.003)] for n in range(30)]
+    assert twin_series(_diagram(rows), 125.6, 0.125) is None
+
+
+def test_unstable_twins_make_no_series():
+    rows = [[(125.6, 0.004), (125.2, 0.003)] for n in range(30)]
+    d = _diagram(rows)
+    d.status = [["s", "f"] for _ in rows]  # the twins stable in frequency only
+    assert twin_series(d, 125.6, 0.125) is None
+
+
+def test_residue_rotation_by_hand():
+    single = np.array([1j, -0.5j, 0.3j])
+    turned = single * np.exp(1j * math.radians(30))
+    assert residue_rotation(single, turned) == pytest.approx(30.0, abs=1e-9)
+    assert residue_rotation(turned, single * np.exp(-1j * math.radians(30))) == pytest.approx(
+        60.0, abs=1e-9)
+    # a line has no sense: a residue and its negative lie along one line
+    assert residue_rotation(single, -single) == pytest.approx(0.0, abs=1e-9)
+    assert MAX_ROTATION == 20.0
+
+
+F = np.arange(100.0, 150.0, 0.125)
+
+
+def _frf(modes, noise=1e-4, seed=0):
+    """Accelerances of normal modes: (f, ζ, shape at 3 sensors, hammer at sensor 0), unit
+    modal mass, with relative noise."""
+    s = 2j * math.pi * F
+    Y = np.zeros((3, F.size), complex)
+    for fz, z, shape in modes:
+        p = _pole(fz, z)
+        phi = np.asarray(shape, float)
+        r = phi * phi[0] / (2j * p.imag)
+        Y += s ** 2 * (r[:, None] / (s - p) + np.conj(r)[:, None] / (s - np.conj(p)))
+    rng = np.random.default_rng(seed)
+    scale = noise * np.abs(Y).max()
+    return Y + scale * (rng.standard_normal(Y.shape) + 1j * rng.standard_normal(Y.shape))
+
+
+PAIR = [(125.2, 0.003, [1.0, 0.5, -0.3]), (125.6, 0.0036, [1.0, -0.6, 0.8]),
+        (140.0, 0.004, [1.0, 0.7, 0.2])]
+#: what the clustering kept: one pole between the pair, too damped, and the 140 Hz mode
+KEPT = np.array([_pole(125.45, 0.0045), _pole(140.0, 0.004)])
+
+
+def _pair_diagram():
+    rows = [[(125.58 + 0.01 * (n % 3), 0.004), (140.0, 0.004)]
+            + ([(125.22 + 0.01 * (n % 2), 0.003)] if n >= 15 else []) for n in range(30)]
+    return _diagram(rows)
+
+
+def test_a_close_pair_gets_its_second_mode():
+    lam, added = close_partners(F, _frf(PAIR), "accelerance", KEPT, [_pair_diagram()],
+                                shape_idx=None, band=(100.0, 150.0))
+    assert len(added) == 1 and added[0] == pytest.approx(125.2, abs=0.05)
+    fr = np.abs(lam) / (2 * math.pi)
+    assert fr == pytest.approx([125.2, 125.6, 140.0], abs=0.01)
+    assert -lam.real / np.abs(lam) == pytest.approx([0.003, 0.0036, 0.004], rel=0.02)
+
+
+def test_one_frf_cannot_show_two_shapes():
+    lam, added = close_partners(F, _frf(PAIR)[:1], "accelerance", KEPT, [_pair_diagram()],
+                                shape_idx=None, band=(100.0, 150.0))
+    assert added == [] and lam.size == 2
+
+
+def test_one_mode_gets_no_partner_from_a_series_the_data_do_not_need():
+    """One mode at 125.45 Hz; the diagram (made up) holds a second series at 125.1 Hz."""
+    one = [(125.45, 0.0045, [1.0, 0.5, -0.3]), (140.0, 0.004, [1.0, 0.7, 0.2])]
+    rows = [[(125.45, 0.0045), (125.1, 0.003), (140.0, 0.004)] for n in range(30)]
+    lam, added = close_partners(F, _frf(one), "accelerance", KEPT, [_diagram(rows)],
+                                shape_idx=None, band=(100.0, 150.0))
+    assert added == [] and lam.size == 2
+
+
+def test_a_pair_of_one_shape_is_one_mode():
+    """Two modes with the same shape 0.4 Hz apart: the data cannot show two shapes, so no
+    partner (a single peak's split looks the same)."""
+    same = [(125.2, 0.003, [1.0, 0.5, -0.3]), (125.6, 0.0036, [1.0, 0.5, -0.3]),
+            (140.0, 0.004, [1.0, 0.7, 0.2])]
+    lam, added = close_partners(F, _frf(same), "accelerance", KEPT, [_pair_diagram()],
+                                shape_idx=None, band=(100.0, 150.0))
+    assert added == [] and lam.size == 2
+
+
+def test_no_diagrams_or_no_poles_change_nothing():
+    Y = _frf(PAIR)
+    assert close_partners(F, Y, "accelerance", KEPT, [], shape_idx=None,
+                          band=(100.0, 150.0))[1] == []
+    lam, added = close_partners(F, Y, "accelerance", KEPT[:0], [_pair_diagram()],
+                                shape_idx=None, band=(100.0, 150.0))
+    assert lam.size == 0 and added == []
+
+
+def test_doctests():
+    import doctest
+
+    import modaltool.fitting.partners as P
+
+    result = doctest.testmod(P)
+    assert result.attempted >= 6 and result.failed == 0
