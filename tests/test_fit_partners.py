@@ -78,15 +78,15 @@ def test_residue_rotation_by_hand():
 F = np.arange(100.0, 150.0, 0.125)
 
 
-def _frf(modes, noise=1e-4, seed=0):
+def _frf(modes, noise=1e-4, seed=0, turn=()):
     """Accelerances of normal modes: (f, ζ, shape at 3 sensors, hammer at sensor 0), unit
-    modal mass, with relative noise."""
+    modal mass, with relative noise; ``turn`` (degrees per mode) turns the residues."""
     s = 2j * math.pi * F
     Y = np.zeros((3, F.size), complex)
-    for fz, z, shape in modes:
+    for k, (fz, z, shape) in enumerate(modes):
         p = _pole(fz, z)
         phi = np.asarray(shape, float)
-        r = phi * phi[0] / (2j * p.imag)
+        r = phi * phi[0] / (2j * p.imag) * np.exp(1j * math.radians(turn[k] if turn else 0.0))
         Y += s ** 2 * (r[:, None] / (s - p) + np.conj(r)[:, None] / (s - np.conj(p)))
     rng = np.random.default_rng(seed)
     scale = noise * np.abs(Y).max()
@@ -137,6 +137,18 @@ def test_a_pair_of_one_shape_is_one_mode():
     lam, added = close_partners(F, _frf(same), "accelerance", KEPT, [_pair_diagram()],
                                 shape_idx=None, band=(100.0, 150.0))
     assert added == [] and lam.size == 2
+
+
+def test_a_pair_whose_residues_turn_the_opposite_ways_is_one_peak():
+    """The signature of one peak fitted by two poles: residues turned by +35° and -35° about
+    the single pole's line. Not split (nor, by this rule, a strongly complex close pair)."""
+    lam, added = close_partners(F, _frf(PAIR, turn=(35.0, -35.0, 0.0)), "accelerance", KEPT,
+                                [_pair_diagram()], shape_idx=None, band=(100.0, 150.0))
+    assert added == [] and lam.size == 2
+    # turned by 10° each way they are two modes
+    lam, added = close_partners(F, _frf(PAIR, turn=(10.0, -10.0, 0.0)), "accelerance", KEPT,
+                                [_pair_diagram()], shape_idx=None, band=(100.0, 150.0))
+    assert len(added) == 1 and added[0] == pytest.approx(125.2, abs=0.05)
 
 
 def test_no_diagrams_or_no_poles_change_nothing():
