@@ -108,6 +108,7 @@ def test_recipe_new_fitting_method(kr16_model, module):
 
 def test_recipe_new_shaper(module):
     """A two-impulse ZV written anew: A ∝ [1, K], t = [0, T_d/2] (docs/references.md §4)."""
+    from modaltool.cli import main  # built before the shaper is added (its flags are fixed)
     from modaltool.design.shaper import design_shaper, residual_vibration, shaper_impulses
     from modaltool.registry import SHAPERS
 
@@ -126,8 +127,6 @@ def test_recipe_new_shaper(module):
         assert residual_vibration(A, t, 15.0, 0.05) == pytest.approx(0.0, abs=1e-12)
         d = design_shaper(sdof(f=15.0, zeta=0.05), "zv2")
         assert d.type == "zv2" and d.shaper.amplitudes == pytest.approx(A)
-        from modaltool.cli import main
-
         # flags are built when the command line is imported: a fresh process shows the new one
         code = ("import sys, types; m = types.ModuleType('modaltool_contrib_test'); "
                 "sys.modules[m.__name__] = m\n"
