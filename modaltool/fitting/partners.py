@@ -21,7 +21,8 @@ A kept pole's partner is therefore taken when
 - both residues' lines lie within :data:`MAX_ROTATION` of the single pole's
   (:func:`residue_rotation`);
 - the shapes differ by more than the noise allows (at least two FRFs: one FRF cannot show two
-  shapes), both are not complex (MPC ≥ 0.7);
+  shapes), and each is not complex (MPC ≥ 0.7) unless its band needs it ten times over (F ≥
+  250, the validation's rule for a roving test's scatter);
 - and its own band needs the new pole (F ≥ 25, ≥ 5 noise levels:
   :func:`~.quality.local_share`).
 
@@ -37,7 +38,7 @@ from modaltool.fitting.checks import line_spacing
 from modaltool.fitting.lsfd import lsfd, refine_poles
 from modaltool.fitting.processing import MAX_DAMPING, true_damping, window_shift
 from modaltool.fitting.refine import near_lines, refine, wandered
-from modaltool.fitting.select import noise_weights
+from modaltool.fitting.select import STRONG, noise_weights
 from modaltool.fitting.stabilisation import mac_rows
 from modaltool.model.modal import mpc
 
@@ -227,17 +228,19 @@ def close_partners(f, Y, quantity, lam, diagrams, *, shape_idx, band) -> tuple:
         r = lsfd(f[s], Y[:, s], np.concatenate([pair, lam[fixed]]), quantity).residues
         single = lsfd(f[s], Y[:, s], np.concatenate([[lam[i]], lam[fixed]]), quantity).residues[0]
         ra, rb = r[0][idx], r[1][idx]
-        if (mpc(ra) < SOFT_MPC or mpc(rb) < SOFT_MPC
-                or max(residue_rotation(ra, single[idx]), residue_rotation(rb, single[idx]))
-                > MAX_ROTATION):
+        if max(residue_rotation(ra, single[idx]), residue_rotation(rb, single[idx])) > MAX_ROTATION:
             continue
         cand = lam.copy()
         cand[i] = pair[1]
         cand = np.append(cand, pair[0])
         res = lsfd(f, Y, cand, quantity).residues
         F, snr = local_share(f, Y, cand, quantity, wk, cand.size - 1, res, shift=shift)
-        _, snr_b = local_share(f, Y, cand, quantity, wk, i, res, shift=shift)
+        F_b, snr_b = local_share(f, Y, cand, quantity, wk, i, res, shift=shift)
         if not (F >= LOCAL_F_MIN and snr >= SOFT_SNR):
+            continue
+        # a complex shape is doubtful unless the band needs the pole ten times over (a roving
+        # test's frequency scatter turns each FRF's residue: the validation's rule, .select)
+        if any(mpc(v) < SOFT_MPC and Fv < STRONG * LOCAL_F_MIN for v, Fv in ((ra, F), (rb, F_b))):
             continue
         if 1.0 - mac_rows(ra, rb) < DISTINCT_NOISE / min(snr, snr_b) ** 2:
             continue  # one shape, as far as the noise tells
