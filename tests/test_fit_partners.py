@@ -151,6 +151,29 @@ def test_a_pair_whose_residues_turn_the_opposite_ways_is_one_peak():
     assert len(added) == 1 and added[0] == pytest.approx(125.2, abs=0.05)
 
 
+def test_complex_shapes_need_a_band_that_needs_them_ten_times_over(monkeypatch):
+    """Both modes' residues turned by 0°, +70°, −70° at the three sensors (MPC 0.3 and 0.02, as
+    a roving test's scatter makes them): taken while the band needs the partner ten times over
+    (F ≥ STRONG × 25, here F ~10⁷), refused when it does not (STRONG raised out of reach)."""
+    import modaltool.fitting.partners as P
+
+    s = 2j * math.pi * F
+    Y = np.zeros((3, F.size), complex)
+    for k, (fz, z, shape) in enumerate(PAIR):
+        p = _pole(fz, z)
+        phi = np.asarray(shape, float)
+        r = phi * phi[0] / (2j * p.imag) * (np.exp(1j * np.radians([0.0, 70.0, -70.0]))
+                                            if k < 2 else 1.0)
+        Y += s ** 2 * (r[:, None] / (s - p) + np.conj(r)[:, None] / (s - np.conj(p)))
+    Y += 1e-4 * np.abs(Y).max() * np.random.default_rng(0).standard_normal(Y.shape)
+    args = (F, Y, "accelerance", KEPT, [_pair_diagram()])
+    assert P.STRONG == 10.0
+    _, added = close_partners(*args, shape_idx=None, band=(100.0, 150.0))
+    assert len(added) == 1 and added[0] == pytest.approx(125.2, abs=0.05)
+    monkeypatch.setattr(P, "STRONG", 1e12)
+    assert close_partners(*args, shape_idx=None, band=(100.0, 150.0))[1] == []
+
+
 def test_no_diagrams_or_no_poles_change_nothing():
     Y = _frf(PAIR)
     assert close_partners(F, Y, "accelerance", KEPT, [], shape_idx=None,
