@@ -17,15 +17,11 @@ from modaltool.fitting.stabilisation import (
     frequency_clusters,
     stabilisation_diagram,
 )
-
-
-def _pole(f_hz, zeta):
-    w = 2 * math.pi * f_hz
-    return complex(-zeta * w, w * math.sqrt(1 - zeta * zeta))
+from modaltool.model.modal import pole_from
 
 
 def _diagram(per_order_hz_zeta, band=(10.0, 500.0)):
-    per = [SimpleNamespace(order=n, poles=np.array([_pole(fz[0], fz[1]) for fz in row]),
+    per = [SimpleNamespace(order=n, poles=np.array([pole_from(fz[0], fz[1]) for fz in row]),
                            shapes=np.ones((len(row), 1), complex))
            for n, row in zip(range(2, 2 * len(per_order_hz_zeta) + 2, 2), per_order_hz_zeta,
                              strict=True)]
@@ -80,7 +76,7 @@ def test_a_frequency_only_cluster_is_taken_back_only_when_broad(zeta, only, take
     only when its half-power bandwidth 2ζf spans FREQUENCY_ONLY_LINES lines (0.5 Hz lines:
     ζ 2 % spans 10, ζ 0.05 % a quarter of one)."""
     f = np.arange(50.0, 200.0, 0.5)
-    p1, p2 = _pole(100.0, 0.01), _pole(130.0, zeta)
+    p1, p2 = pole_from(100.0, 0.01), pole_from(130.0, zeta)
     Y = _frf(f, [(p1, -1j * 1e-3), (p2, -1j * 3e-4 * (zeta / 0.02))])
     rng = np.random.default_rng(7)
     Y = Y + 1e-4 * np.max(np.abs(Y)) * (rng.standard_normal(Y.shape)
@@ -102,7 +98,7 @@ def test_peak_rise_of_a_mode_and_of_a_smooth_stretch():
     from modaltool.fitting.selection import FREQUENCY_ONLY_RISE, _peak_rise
 
     f = np.arange(104.0, 156.5, 0.5)
-    p = _pole(130.0, 0.02)
+    p = pole_from(130.0, 0.02)
     Y = _frf(f, [(p, -1j * 1e-3)])
     rise = _peak_rise(f, Y, np.array([], complex), "accelerance", 130.0)
     s = 2j * math.pi * f

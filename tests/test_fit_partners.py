@@ -17,16 +17,12 @@ from modaltool.fitting.partners import (
     residue_rotation,
     twin_series,
 )
-
-
-def _pole(f_hz, zeta):
-    w = 2 * math.pi * f_hz
-    return complex(-zeta * w, w * math.sqrt(1 - zeta * zeta))
+from modaltool.model.modal import pole_from
 
 
 def _diagram(rows, band=(100.0, 150.0), status="s"):
     """A diagram from rows of (f, ζ) per order (orders 2, 4, ...)."""
-    poles = [np.array([_pole(fz, z) for fz, z in row]) for row in rows]
+    poles = [np.array([pole_from(fz, z) for fz, z in row]) for row in rows]
     return SimpleNamespace(orders=list(range(2, 2 * len(rows) + 2, 2)), poles=poles,
                            status=[[status] * p.size for p in poles], band=band)
 
@@ -84,7 +80,7 @@ def _frf(modes, noise=1e-4, seed=0, turn=()):
     s = 2j * math.pi * F
     Y = np.zeros((3, F.size), complex)
     for k, (fz, z, shape) in enumerate(modes):
-        p = _pole(fz, z)
+        p = pole_from(fz, z)
         phi = np.asarray(shape, float)
         r = phi * phi[0] / (2j * p.imag) * np.exp(1j * math.radians(turn[k] if turn else 0.0))
         Y += s ** 2 * (r[:, None] / (s - p) + np.conj(r)[:, None] / (s - np.conj(p)))
@@ -96,7 +92,7 @@ def _frf(modes, noise=1e-4, seed=0, turn=()):
 PAIR = [(125.2, 0.003, [1.0, 0.5, -0.3]), (125.6, 0.0036, [1.0, -0.6, 0.8]),
         (140.0, 0.004, [1.0, 0.7, 0.2])]
 #: what the clustering kept: one pole between the pair, too damped, and the 140 Hz mode
-KEPT = np.array([_pole(125.45, 0.0045), _pole(140.0, 0.004)])
+KEPT = np.array([pole_from(125.45, 0.0045), pole_from(140.0, 0.004)])
 
 
 def _pair_diagram():
@@ -160,7 +156,7 @@ def test_complex_shapes_need_a_band_that_needs_them_ten_times_over(monkeypatch):
     s = 2j * math.pi * F
     Y = np.zeros((3, F.size), complex)
     for k, (fz, z, shape) in enumerate(PAIR):
-        p = _pole(fz, z)
+        p = pole_from(fz, z)
         phi = np.asarray(shape, float)
         r = phi * phi[0] / (2j * p.imag) * (np.exp(1j * np.radians([0.0, 70.0, -70.0]))
                                             if k < 2 else 1.0)

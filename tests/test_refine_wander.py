@@ -8,11 +8,7 @@ import math
 import numpy as np
 
 from modaltool.fitting.refine import WANDER, WANDER_LINES, refine, wandered
-
-
-def _pole(f_hz, zeta):
-    w = 2 * math.pi * f_hz
-    return complex(-zeta * w, w * math.sqrt(1 - zeta * zeta))
+from modaltool.model.modal import pole_from
 
 
 def _accelerance(f, poles, residues):
@@ -23,15 +19,15 @@ def _accelerance(f, poles, residues):
 
 def test_wandered_by_hand():
     f = np.arange(0.0, 400.0, 0.5)  # 0.5 Hz lines
-    start = np.array([_pole(200.0, 0.01)])  # ζf = 2 Hz
+    start = np.array([pole_from(200.0, 0.01)])  # ζf = 2 Hz
     # 3.9 Hz: under two half-power half-widths (4 Hz): not wandered
-    assert not wandered(f, start, np.array([_pole(203.9, 0.01)]), "accelerance")[0]
+    assert not wandered(f, start, np.array([pole_from(203.9, 0.01)]), "accelerance")[0]
     # 4.2 Hz: over 2 ζf and over 3 lines: wandered
-    assert wandered(f, start, np.array([_pole(204.2, 0.01)]), "accelerance")[0]
+    assert wandered(f, start, np.array([pole_from(204.2, 0.01)]), "accelerance")[0]
     # a lightly damped pole (ζf = 0.02 Hz) moving 1.4 Hz: 70 ζf but under 3 lines (1.5 Hz)
-    light = np.array([_pole(200.0, 0.0001)])
-    assert not wandered(f, light, np.array([_pole(201.4, 0.0001)]), "accelerance")[0]
-    assert wandered(f, light, np.array([_pole(201.6, 0.0001)]), "accelerance")[0]
+    light = np.array([pole_from(200.0, 0.0001)])
+    assert not wandered(f, light, np.array([pole_from(201.4, 0.0001)]), "accelerance")[0]
+    assert wandered(f, light, np.array([pole_from(201.6, 0.0001)]), "accelerance")[0]
     assert (WANDER, WANDER_LINES) == (2.0, 3.0)
 
 
@@ -42,8 +38,8 @@ def test_refine_keeps_a_wandered_pole_where_it_started(monkeypatch):
     import modaltool.fitting.refine as refine_mod
 
     f = np.arange(50.0, 250.0, 0.5)
-    start = np.array([_pole(100.0, 0.01), _pole(160.0, 0.015)])
-    moved = np.array([_pole(100.4, 0.011), _pole(120.0, 0.015)])  # 0.4 ζf; 17 ζf and 80 lines
+    start = np.array([pole_from(100.0, 0.01), pole_from(160.0, 0.015)])
+    moved = np.array([pole_from(100.4, 0.011), pole_from(120.0, 0.015)])  # 0.4 ζf; 17 ζf and 80 lines
     monkeypatch.setattr(refine_mod, "refine_poles", lambda *a, **k: moved.copy())
     Y = _accelerance(f, start, [-1j * 1e-3, -1j * 1e-4])
     new, _ = refine(f, Y, "accelerance", start)
@@ -59,10 +55,10 @@ def test_where_a_wandered_pole_went_is_an_arrival_when_no_pole_is_there(monkeypa
     from modaltool.fitting.refine import refine_arrivals
 
     f = np.arange(50.0, 250.0, 0.5)
-    start = np.array([_pole(100.0, 0.01), _pole(160.0, 0.015)])
+    start = np.array([pole_from(100.0, 0.01), pole_from(160.0, 0.015)])
     Y = _accelerance(f, start, [-1j * 1e-3, -1j * 1e-4])
     for to, arrives in ((120.0, True), (100.6, False)):
-        moved = np.array([_pole(100.0, 0.01), _pole(to, 0.015)])
+        moved = np.array([pole_from(100.0, 0.01), pole_from(to, 0.015)])
         monkeypatch.setattr(refine_mod, "refine_poles", lambda *a, m=moved, **k: m.copy())
         kept, _, arrivals = refine_arrivals(f, Y, "accelerance", start)
         assert kept[1] == start[1]

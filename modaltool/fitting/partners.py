@@ -40,7 +40,7 @@ from modaltool.fitting.processing import MAX_DAMPING, true_damping, window_shift
 from modaltool.fitting.refine import near_lines, refine, wandered
 from modaltool.fitting.select import STRONG, noise_weights
 from modaltool.fitting.stabilisation import mac_rows
-from modaltool.model.modal import mpc
+from modaltool.model.modal import mpc, pole_from
 
 __all__ = ["twin_series", "residue_rotation", "close_partners", "SERIES_SHARE", "APART_LINES",
            "MAX_ROTATION"]
@@ -93,9 +93,7 @@ def twin_series(diagram, f0: float, df: float, *, share: float = SERIES_SHARE) -
     --------
     >>> import numpy as np
     >>> from types import SimpleNamespace as D
-    >>> def pole(f, z):
-    ...     w = 2 * np.pi * f
-    ...     return complex(-z * w, w * np.sqrt(1 - z * z))
+    >>> from modaltool.model.modal import pole_from as pole
     >>> orders = list(range(2, 42, 2))
     >>> poles = [np.array([pole(100.0, 0.004)] + ([pole(99.6, 0.003)] if n > 20 else []))
     ...          for n in orders]
@@ -126,9 +124,8 @@ def twin_series(diagram, f0: float, df: float, *, share: float = SERIES_SHARE) -
     tw = tw[np.abs(wn - mid) <= SERIES_TOL * mid]
     if tw.size < need:
         return None
-    w = float(np.median(np.abs(tw)))
-    z = float(np.median(-tw.real / np.abs(tw)))
-    return complex(-z * w, w * math.sqrt(max(1.0 - z * z, 0.0)))
+    return pole_from(float(np.median(np.abs(tw))) / (2 * math.pi),
+                     float(np.median(-tw.real / np.abs(tw))))
 
 
 def _line_deg(r) -> float:

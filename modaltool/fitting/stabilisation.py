@@ -315,9 +315,7 @@ def frequency_clusters(diagram: StabilisationDiagram, *, share: float = FREQUENC
     --------
     >>> import numpy as np
     >>> from types import SimpleNamespace as Po
-    >>> def pole(f, z):
-    ...     w = 2 * np.pi * f
-    ...     return complex(-z * w, w * np.sqrt(1 - z * z))
+    >>> from modaltool.model.modal import pole_from as pole
     >>> per = [Po(order=n, poles=np.array([pole(100 + 0.01 * n, 0.01 + 0.002 * (n % 3))]),
     ...           shapes=np.ones((1, 1), complex)) for n in range(2, 22, 2)]
     >>> d = stabilisation_diagram(per, (50.0, 150.0))
