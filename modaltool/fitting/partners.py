@@ -26,7 +26,10 @@ A kept pole's partner is therefore taken when
 - and its own band needs the new pole (F ≥ 25, ≥ 5 noise levels:
   :func:`~.quality.local_share`).
 
-What is taken still goes through the quality model.
+The pair is kept as refined, the other poles as they were: refined all together afterwards,
+the neighbours of a pair moved (on one of the lab frame's hammer-point files its 130 Hz mode's
+damping fell from 0.85 % to 0.24 %, and its 135 Hz mode became doubtful). What is taken still
+goes through the quality model.
 """
 from __future__ import annotations
 
@@ -37,7 +40,7 @@ import numpy as np
 from modaltool.fitting.checks import line_spacing
 from modaltool.fitting.lsfd import lsfd, refine_poles
 from modaltool.fitting.processing import MAX_DAMPING, true_damping, window_shift
-from modaltool.fitting.refine import near_lines, refine, wandered
+from modaltool.fitting.refine import near_lines, wandered
 from modaltool.fitting.select import STRONG, noise_weights
 from modaltool.fitting.stabilisation import mac_rows
 from modaltool.model.modal import mpc, pole_from
@@ -153,12 +156,6 @@ def residue_rotation(a, b) -> float:
     return min(d, 180.0 - d)
 
 
-def _close(lam, df) -> int:
-    """How many neighbouring poles lie less than :data:`APART_LINES` lines apart."""
-    fn = np.sort(np.abs(lam)) / (2 * math.pi)
-    return int(np.count_nonzero(np.diff(fn) < APART_LINES * df))
-
-
 def close_partners(f, Y, quantity, lam, diagrams, *, shape_idx, band) -> tuple:
     """The kept poles ``lam`` with the close partners the data show (module docstring).
 
@@ -243,10 +240,4 @@ def close_partners(f, Y, quantity, lam, diagrams, *, shape_idx, band) -> tuple:
             continue  # one shape, as far as the noise tells
         lam = cand
         added.append(float(fp[0]))
-    if added:
-        new, _ = refine(f, Y, quantity, lam)
-        if _close(new, df) <= _close(lam, df):  # the joint refinement keeps the pairs apart
-            lam = new
-        else:
-            lam, added = start, []
     return lam[np.argsort(np.abs(lam))], sorted(added)

@@ -1,0 +1,107 @@
+"""The automatic fit on each of the lab frame's 74 hammer-point files alone: 74 real FRF sets.
+
+The ULiège MECA0062 frame (``plane_uliege_meca0062`` in ``real_data.py``) was measured one
+hammer point at a time: each SignalCalc file ``orig/sec_lab/DPsv000NN.mat`` holds the FRFs of
+one hammer point to the 3 accelerometers. Fitted alone, each file is a small real set with the
+test's noise, leakage and light damping, and the same 13 reference modes (the author's PolyMAX
+poles of all 74 points, not every one of which a single point excites). A rule tuned on one
+file shows here whether it holds on the 73 others: how many reference modes each file gives
+(within 0.5 %, one-to-one), the poles beside them, and the candidates.
+
+    PYTHONPATH=. python benchmarks/real_points.py --data ../realdata [--without NAME]
+
+``DIR`` is ``--data`` or ``$MODALTOOL_REALDATA`` (the folder ``real_data.py`` reads; the files
+are not in the repository: their licence is not stated). ``--without close_partners`` runs
+the same fits with that step of the selection left out, to see what it changes.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+#: the steps of the selection that ``--without`` can leave out (name -> module attribute)
+STEPS = {"close_partners": "modaltool.fitting.selection:close_partners"}
+
+
+def _without(name: str) -> None:
+    """Replace a selection step by one that changes nothing (for a comparison)."""
+    import importlib
+
+    mod, attr = STEPS[name].split(":")
+    setattr(importlib.import_module(mod), attr, lambda f, Y, q, lam, d, **k: (lam, []))
+
+
+def score(got, ref, tol=0.005):
+    """Reference modes matched one-to-one (nearest first) within ``tol``, and the rest of
+    ``got``."""
+    used: set = set()
+    found = 0
+    for r in ref:
+        free = [i for i, g in enumerate(got) if i not in used and abs(g - r) / r <= tol]
+        if free:
+            used.add(min(free, key=lambda i: abs(got[i] - r)))
+            found += 1
+    return found, [got[i] for i in range(len(got)) if i not in used]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--data", default=os.environ.get("MODALTOOL_REALDATA", "../realdata"))
+    ap.add_argument("--without", choices=sorted(STEPS), action="append", default=[])
+    a = ap.parse_args(argv)
+    import real_data as rd
+
+    from modaltool.fitting.core import fit_modes
+    from modaltool.io import read_frf
+
+    folder = Path(a.data) / "plane_uliege_meca0062" / "orig" / "sec_lab"
+    files = sorted(folder.glob("DPsv*.mat"))
+    if not files:
+        print(f"{folder}: no DPsv*.mat files (build the data folder with "
+              "benchmarks/prepare_real_data.py)")
+        return 2
+    for name in a.without:
+        _without(name)
+    ref = rd.SETS["plane_uliege_meca0062"]["ref_hz"]
+    print(f"{len(files)} hammer-point files of the ULiège frame, 3 accelerometers each; "
+          f"{len(ref)} reference modes, matched within 0.5 %"
+          + (f"; without {', '.join(a.without)}" if a.without else ""))
+    print("| file | found | beside the list, Hz | candidates, Hz | fit s |")
+    print("|---|---:|---|---|---:|")
+    total = n_beside = n_cand = 0
+    per_mode = dict.fromkeys(ref, 0)
+    t_all = 0.0
+    for p in files:
+        frf = read_frf(p)
+        t0 = time.process_time()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model = fit_modes(frf)
+        dt = time.process_time() - t0
+        t_all += dt
+        got = [m.frequency_hz for m in model.modes]
+        found, beside = score(got, ref)
+        for r in ref:
+            if score(got, [r])[0]:
+                per_mode[r] += 1
+        cand = [c["frequency_hz"] for c in model.meta.get("candidates", [])]
+        total += found
+        n_beside += len(beside)
+        n_cand += len(cand)
+        print(f"| {p.name} | {found} | {', '.join(f'{x:.2f}' for x in beside) or '–'} | "
+              f"{', '.join(f'{x:.2f}' for x in cand) or '–'} | {dt:.2f} |")
+    print(f"\ntotal: {total} of {len(ref) * len(files)} reference modes, {n_beside} poles beside "
+          f"the list, {n_cand} candidates; fit CPU {t_all:.0f} s")
+    print("files that find each reference mode: "
+          + ", ".join(f"{r:g} Hz {n}" for r, n in per_mode.items()))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
