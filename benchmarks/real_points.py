@@ -38,16 +38,16 @@ def _without(name: str) -> None:
 
 
 def score(got, ref, tol=0.005):
-    """Reference modes matched one-to-one (nearest first) within ``tol``, and the rest of
-    ``got``."""
+    """The reference modes matched one-to-one (in order, each to the nearest free pole within
+    ``tol``), and the rest of ``got``."""
     used: set = set()
-    found = 0
+    matched = []
     for r in ref:
         free = [i for i, g in enumerate(got) if i not in used and abs(g - r) / r <= tol]
         if free:
             used.add(min(free, key=lambda i: abs(got[i] - r)))
-            found += 1
-    return found, [got[i] for i in range(len(got)) if i not in used]
+            matched.append(r)
+    return matched, [got[i] for i in range(len(got)) if i not in used]
 
 
 def main(argv=None) -> int:
@@ -86,10 +86,10 @@ def main(argv=None) -> int:
         dt = time.process_time() - t0
         t_all += dt
         got = [m.frequency_hz for m in model.modes]
-        found, beside = score(got, ref)
-        for r in ref:
-            if score(got, [r])[0]:
-                per_mode[r] += 1
+        matched, beside = score(got, ref)
+        found = len(matched)
+        for r in matched:
+            per_mode[r] += 1
         cand = [c["frequency_hz"] for c in model.meta.get("candidates", [])]
         total += found
         n_beside += len(beside)
