@@ -389,10 +389,11 @@ def test_cli_bars_of_the_figures_of_fit_plot_and_of_a_plot(tmp_path):
 
 @pytest.mark.slow
 def test_cli_fit_plot_of_a_long_capture_shows_progress_on_a_terminal_only(tmp_path):
-    """The issue's case: ``fit --plot`` of a long capture (20 hits at 8192 Hz, 26 MB) runs
-    well over DELAY_S (the real one: the child is not patched); on a terminal its steps show,
-    the figures among them; on a pipe nothing does."""
-    p = _long_capture(tmp_path)
+    """The issue's case: ``fit --plot`` of a long capture (40 hits at 8192 Hz, 52 MB) runs
+    over DELAY_S (the real one: the child is not patched; about 6 s for 20 hits on a quiet
+    2-core machine, so the capture is twice that); on a terminal its steps show, the figures
+    among them; on a pipe nothing does."""
+    p = _long_capture(tmp_path, hits="40")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     args = [sys.executable, "-m", "modaltool", "fit", str(p), "--plot", str(tmp_path / "figs")]
     import pty
@@ -418,8 +419,8 @@ def test_cli_fit_plot_of_a_long_capture_shows_progress_on_a_terminal_only(tmp_pa
         os.close(master)
     took = time.monotonic() - t0
     on = b"".join(chunks).decode("utf-8", "replace")
-    assert took > 3 * progress.DELAY_S, took  # a long run, or the test shows nothing
-    assert "\rfigures (" in on
+    # (a run shorter than DELAY_S would show nothing: the message says how long it took)
+    assert "\rfigures (" in on, f"no progress shown in a run of {took:.1f} s"
     off = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
     assert off.returncode == 0, off.stderr
     assert "\r" not in off.stderr and "[" not in off.stderr
