@@ -9,10 +9,15 @@ file shows here whether it holds on the 73 others: how many reference modes each
 (within 0.5 %, one-to-one), the poles beside them, and the candidates.
 
     PYTHONPATH=. python benchmarks/real_points.py --data ../realdata [--without NAME]
+    PYTHONPATH=. python benchmarks/real_points.py --data ../realdata --channels SET
 
 ``DIR`` is ``--data`` or ``$MODALTOOL_REALDATA`` (the folder ``real_data.py`` reads; the files
 are not in the repository: their licence is not stated). ``--without close_partners`` runs
 the same fits with that step of the selection left out, to see what it changes.
+``--channels SET`` fits instead each output channel of ``real_data.py``'s set ``SET`` alone
+(the rail wheel's 12 simultaneous channels, the wing's 18 measurements): a mode that recurs
+in independent channels is not one channel's noise or leakage; poles beside the list are
+counted within 2 % of the reference range.
 """
 from __future__ import annotations
 
@@ -50,43 +55,77 @@ def score(got, ref, tol=0.005):
     return matched, [got[i] for i in range(len(got)) if i not in used]
 
 
+def _channels(rd, root, name):
+    """Each output channel of set ``name`` as an FRF set of its own: (label, set)."""
+    from dataclasses import replace
+
+    frf = rd.load(root, name)
+    for k, ch in enumerate(frf.outputs):
+        coh = None if frf.coherence is None else frf.coherence[k:k + 1]
+        yield f"{name} {ch.name}", replace(frf, H=frf.H[k:k + 1], coherence=coh,
+                                           outputs=frf.outputs[k:k + 1])
+
+
+def _frame_files(folder):
+    from modaltool.io import read_frf
+
+    for p in sorted(folder.glob("DPsv*.mat")):
+        yield p.name, read_frf(p)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--data", default=os.environ.get("MODALTOOL_REALDATA", "../realdata"))
     ap.add_argument("--without", choices=sorted(STEPS), action="append", default=[])
+    ap.add_argument("--channels", metavar="SET", help="each output channel of this set alone")
     a = ap.parse_args(argv)
     import real_data as rd
 
+    from modaltool.errors import FitError
     from modaltool.fitting.core import fit_modes
-    from modaltool.io import read_frf
 
-    folder = Path(a.data) / "plane_uliege_meca0062" / "orig" / "sec_lab"
-    files = sorted(folder.glob("DPsv*.mat"))
-    if not files:
-        print(f"{folder}: no DPsv*.mat files (build the data folder with "
-              "benchmarks/prepare_real_data.py)")
-        return 2
     for name in a.without:
         _without(name)
-    ref = rd.SETS["plane_uliege_meca0062"]["ref_hz"]
-    print(f"{len(files)} hammer-point files of the ULiège frame, 3 accelerometers each; "
-          f"{len(ref)} reference modes, matched within 0.5 %"
+    if a.channels:
+        if a.channels not in rd.SETS or not rd.present(a.data, a.channels):
+            print(f"{a.channels}: not a set of real_data.py present under {a.data}")
+            return 2
+        spec = rd.SETS[a.channels]
+        items = list(_channels(rd, a.data, a.channels))
+        ref, tol = spec["ref_hz"], spec["match"]
+        what = f"{len(items)} output channels of {a.channels}, each alone"
+    else:
+        folder = Path(a.data) / "plane_uliege_meca0062" / "orig" / "sec_lab"
+        items = list(_frame_files(folder))
+        if not items:
+            print(f"{folder}: no DPsv*.mat files (build the data folder with "
+                  "benchmarks/prepare_real_data.py)")
+            return 2
+        ref, tol = rd.SETS["plane_uliege_meca0062"]["ref_hz"], 0.005
+        what = f"{len(items)} hammer-point files of the ULiège frame, 3 accelerometers each"
+    lo, hi = 0.98 * min(ref), 1.02 * max(ref)
+    print(f"{what}; {len(ref)} reference modes, matched within {100 * tol:g} %"
           + (f"; without {', '.join(a.without)}" if a.without else ""))
-    print("| file | found | beside the list, Hz | candidates, Hz | fit s |")
+    print("| FRFs | found | beside the list, Hz | candidates, Hz | fit s |")
     print("|---|---:|---|---|---:|")
-    total = n_beside = n_cand = 0
+    total = n_beside = n_cand = n_err = 0
     per_mode = dict.fromkeys(ref, 0)
     t_all = 0.0
-    for p in files:
-        frf = read_frf(p)
+    for label, frf in items:
         t0 = time.process_time()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            model = fit_modes(frf)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                model = fit_modes(frf)
+        except FitError as e:
+            n_err += 1
+            print(f"| {label} | 0 | error: {e} | – | – |")
+            continue
         dt = time.process_time() - t0
         t_all += dt
         got = [m.frequency_hz for m in model.modes]
-        matched, beside = score(got, ref)
+        matched, beside = score(got, ref, tol)
+        beside = [x for x in beside if lo <= x <= hi]
         found = len(matched)
         for r in matched:
             per_mode[r] += 1
@@ -94,10 +133,10 @@ def main(argv=None) -> int:
         total += found
         n_beside += len(beside)
         n_cand += len(cand)
-        print(f"| {p.name} | {found} | {', '.join(f'{x:.2f}' for x in beside) or '–'} | "
+        print(f"| {label} | {found} | {', '.join(f'{x:.2f}' for x in beside) or '–'} | "
               f"{', '.join(f'{x:.2f}' for x in cand) or '–'} | {dt:.2f} |")
-    print(f"\ntotal: {total} of {len(ref) * len(files)} reference modes, {n_beside} poles beside "
-          f"the list, {n_cand} candidates; fit CPU {t_all:.0f} s")
+    print(f"\ntotal: {total} of {len(ref) * len(items)} reference modes, {n_beside} poles beside "
+          f"the list, {n_cand} candidates, {n_err} fits refused; fit CPU {t_all:.0f} s")
     print("files that find each reference mode: "
           + ", ".join(f"{r:g} Hz {n}" for r, n in per_mode.items()))
     return 0

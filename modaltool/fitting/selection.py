@@ -194,11 +194,13 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
     bandwidth spans :data:`FREQUENCY_ONLY_LINES` lines. Where the refinement that follows
     carries a pole taken back away (:func:`.refine.refine_arrivals`: it stays where it
     started), the place it reached is judged the same way and added if its band needs it. What
-    it takes back still goes through the quality model. Returns the poles (sorted) and the
-    frequencies taken back (Hz)."""
+    it takes back still goes through the quality model. With no pole kept at all (one FRF
+    whose top holds far more energy than its modes: the global noise level then buries every
+    mode), each cluster is judged alone in its own band, and the damping cap is the fit's until
+    a first pole is taken. Returns the poles (sorted) and the frequencies taken back (Hz)."""
     from modaltool.fitting.quality import DAMPING_ABOVE, LOCAL_F_MIN, SOFT_MPC, SOFT_SNR, local_share
 
-    if lam.size == 0 or not clusters:
+    if not clusters:
         return lam, []
     df = line_spacing(f)
     shift = window_shift(quantity)
@@ -207,7 +209,17 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
     fit0 = lsfd(f, Y, lam, quantity)
     wk = noise_weights(f, Y, lam, quantity, fit=fit0)
     res0 = fit0.residues
-    zmax = min(MAX_DAMPING, DAMPING_ABOVE * float(np.median(true_damping(lam, quantity))))
+
+    def damping_cap():  # 5x the kept modes' median (none kept yet: the fit's own cap)
+        if lam.size == 0:
+            return MAX_DAMPING
+        return min(MAX_DAMPING, DAMPING_ABOVE * float(np.median(true_damping(lam, quantity))))
+
+    def apart(x):  # no kept pole is x's mode (within RECOVER_TOL, at least RECOVER_LINES lines)
+        fr = np.abs(lam) / (2 * math.pi)
+        return fr.size == 0 or np.min(np.abs(fr - x)) > max(RECOVER_TOL * x, RECOVER_LINES * df)
+
+    zmax = damping_cap()
 
     def needed(p, residues):  # pole p beside lam (global residues): its own band needs it
         cand = np.append(lam, p)
@@ -218,8 +230,7 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
     for c in sorted(clusters, key=lambda c: (c.frequency_only, -c.n_orders)):
         fc = c.frequency_hz
         fr = np.abs(lam) / (2 * math.pi)
-        if not (band[0] <= fc <= band[1]) or np.min(
-                np.abs(fr - fc)) <= max(RECOVER_TOL * fc, RECOVER_LINES * df):
+        if not (band[0] <= fc <= band[1] and apart(fc)):
             continue
         s = near_lines(f, np.array([c.pole]), quantity)
         lo, hi = f[s][0], f[s][-1]
@@ -228,8 +239,7 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
                          frf_weights=wk, free=[0])[0]
         zt = float(true_damping(np.array([p]), quantity)[0])
         fp = abs(p) / (2 * math.pi)
-        if not (p.real < 0 and 0 < zt <= zmax and band[0] <= fp <= band[1]
-                and np.min(np.abs(fr - fp)) > max(RECOVER_TOL * fp, RECOVER_LINES * df)):
+        if not (p.real < 0 and 0 < zt <= zmax and band[0] <= fp <= band[1] and apart(fp)):
             continue
         if c.frequency_only and (2 * zt * fp < FREQUENCY_ONLY_LINES * df
                                  or _peak_rise(f[s], Y[:, s], lam[fixed], quantity, fp)
@@ -243,7 +253,7 @@ def _recover_local(f, Y, quantity, lam, clusters, *, shape_idx, band) -> tuple:
         lam = np.append(lam, p)
         res0 = np.vstack([res0, np.zeros((1, Y.shape[0]), complex)])
         taken.append(float(fp))
-        zmax = min(MAX_DAMPING, DAMPING_ABOVE * float(np.median(true_damping(lam, quantity))))
+        zmax = damping_cap()
     if taken:
         lam, _, arrivals = refine_arrivals(f, Y, quantity, lam)
         # where a pole taken back was carried (it stays where it started): a peak of its own
