@@ -10,6 +10,7 @@ file shows here whether it holds on the 73 others: how many reference modes each
 
     PYTHONPATH=. python benchmarks/real_points.py --data ../realdata [--without NAME]
     PYTHONPATH=. python benchmarks/real_points.py --data ../realdata --channels SET
+    PYTHONPATH=. python benchmarks/real_points.py --data ../realdata --inputs SET
 
 ``DIR`` is ``--data`` or ``$MODALTOOL_REALDATA`` (the folder ``real_data.py`` reads; the files
 are not in the repository: their licence is not stated). ``--without close_partners`` runs
@@ -17,7 +18,8 @@ the same fits with that step of the selection left out, to see what it changes.
 ``--channels SET`` fits instead each output channel of ``real_data.py``'s set ``SET`` alone
 (the rail wheel's 12 simultaneous channels, the wing's 18 measurements): a mode that recurs
 in independent channels is not one channel's noise or leakage; poles beside the list are
-counted within 2 % of the reference range.
+counted within 2 % of the reference range. ``--inputs SET`` fits each input (hammer point)
+of the set alone likewise (the pyuff beam's 3, ModeLAB's 9).
 """
 from __future__ import annotations
 
@@ -55,15 +57,20 @@ def score(got, ref, tol=0.005):
     return matched, [got[i] for i in range(len(got)) if i not in used]
 
 
-def _channels(rd, root, name):
-    """Each output channel of set ``name`` as an FRF set of its own: (label, set)."""
+def _channels(rd, root, name, axis):
+    """Each output (``axis`` 0) or input (1) channel of set ``name`` as an FRF set of its own:
+    (label, set)."""
     from dataclasses import replace
 
     frf = rd.load(root, name)
-    for k, ch in enumerate(frf.outputs):
-        coh = None if frf.coherence is None else frf.coherence[k:k + 1]
-        yield f"{name} {ch.name}", replace(frf, H=frf.H[k:k + 1], coherence=coh,
-                                           outputs=frf.outputs[k:k + 1])
+    chans = frf.outputs if axis == 0 else frf.inputs
+    for k, ch in enumerate(chans):
+        sl = (slice(k, k + 1),) if axis == 0 else (slice(None), slice(k, k + 1))
+        coh = None if frf.coherence is None else frf.coherence[sl]
+        one = chans[k:k + 1]
+        yield f"{name} {ch.name}", replace(
+            frf, H=frf.H[sl], coherence=coh,
+            **({"outputs": one} if axis == 0 else {"inputs": one}))
 
 
 def _frame_files(folder):
@@ -78,6 +85,7 @@ def main(argv=None) -> int:
     ap.add_argument("--data", default=os.environ.get("MODALTOOL_REALDATA", "../realdata"))
     ap.add_argument("--without", choices=sorted(STEPS), action="append", default=[])
     ap.add_argument("--channels", metavar="SET", help="each output channel of this set alone")
+    ap.add_argument("--inputs", metavar="SET", help="each input of this set alone")
     a = ap.parse_args(argv)
     import real_data as rd
 
@@ -86,14 +94,17 @@ def main(argv=None) -> int:
 
     for name in a.without:
         _without(name)
-    if a.channels:
-        if a.channels not in rd.SETS or not rd.present(a.data, a.channels):
-            print(f"{a.channels}: not a set of real_data.py present under {a.data}")
+    one = a.channels or a.inputs
+    if one:
+        if a.channels and a.inputs:
+            ap.error("give --channels or --inputs, not both")
+        if one not in rd.SETS or not rd.present(a.data, one):
+            print(f"{one}: not a set of real_data.py present under {a.data}")
             return 2
-        spec = rd.SETS[a.channels]
-        items = list(_channels(rd, a.data, a.channels))
+        spec = rd.SETS[one]
+        items = list(_channels(rd, a.data, one, 0 if a.channels else 1))
         ref, tol = spec["ref_hz"], spec["match"]
-        what = f"{len(items)} output channels of {a.channels}, each alone"
+        what = f"{len(items)} {'output channels' if a.channels else 'inputs'} of {one}, each alone"
     else:
         folder = Path(a.data) / "plane_uliege_meca0062" / "orig" / "sec_lab"
         items = list(_frame_files(folder))
@@ -137,7 +148,7 @@ def main(argv=None) -> int:
               f"{', '.join(f'{x:.2f}' for x in cand) or '–'} | {dt:.2f} |")
     print(f"\ntotal: {total} of {len(ref) * len(items)} reference modes, {n_beside} poles beside "
           f"the list, {n_cand} candidates, {n_err} fits refused; fit CPU {t_all:.0f} s")
-    print("files that find each reference mode: "
+    print("FRF sets that find each reference mode: "
           + ", ".join(f"{r:g} Hz {n}" for r, n in per_mode.items()))
     return 0
 
