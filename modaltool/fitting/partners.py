@@ -34,15 +34,18 @@ goes through the quality model.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from modaltool.fitting.checks import line_spacing
 from modaltool.fitting.lsfd import lsfd, refine_poles
 from modaltool.fitting.processing import MAX_DAMPING, true_damping, window_shift
 from modaltool.fitting.refine import near_lines, wandered
 from modaltool.fitting.select import STRONG, noise_weights
-from modaltool.fitting.stabilisation import mac_rows
+from modaltool.fitting.stabilisation import StabilisationDiagram, mac_rows
 from modaltool.model.modal import mpc, pole_from
 
 __all__ = ["twin_series", "residue_rotation", "close_partners", "SERIES_SHARE", "APART_LINES",
@@ -68,7 +71,8 @@ WINDOW_LINES = 3.0
 DISTINCT_NOISE = 9.0
 
 
-def twin_series(diagram, f0: float, df: float, *, share: float = SERIES_SHARE) -> complex | None:
+def twin_series(diagram: StabilisationDiagram, f0: float, df: float, *,
+                share: float = SERIES_SHARE) -> complex | None:
     """The second pole series beside the frequency ``f0`` in a stabilisation diagram, or None.
 
     At each order, of the poles within :data:`WINDOW` (at least :data:`WINDOW_LINES` lines) of
@@ -131,13 +135,13 @@ def twin_series(diagram, f0: float, df: float, *, share: float = SERIES_SHARE) -
                      float(np.median(-tw.real / np.abs(tw))))
 
 
-def _line_deg(r) -> float:
+def _line_deg(r: ArrayLike) -> float:
     """The angle (degrees, in (−90, 90]) of the line a complex vector's entries lie along:
     half the angle of ``Σ r²`` (each entry weighted by its magnitude squared)."""
     return 0.5 * math.degrees(float(np.angle(np.sum(np.asarray(r, complex) ** 2))))
 
 
-def residue_rotation(a, b) -> float:
+def residue_rotation(a: ArrayLike, b: ArrayLike) -> float:
     """The angle (degrees, 0-90) between the lines in the complex plane along which two
     residue vectors' entries lie.
 
@@ -156,7 +160,9 @@ def residue_rotation(a, b) -> float:
     return min(d, 180.0 - d)
 
 
-def close_partners(f, Y, quantity, lam, diagrams, *, shape_idx, band) -> tuple:
+def close_partners(f: np.ndarray, Y: np.ndarray, quantity: Any, lam: np.ndarray,
+                   diagrams: Sequence[StabilisationDiagram], *, shape_idx: Sequence[int] | None,
+                   band: tuple[float, float]) -> tuple[np.ndarray, list[float]]:
     """The kept poles ``lam`` with the close partners the data show (module docstring).
 
     Parameters
@@ -189,7 +195,7 @@ def close_partners(f, Y, quantity, lam, diagrams, *, shape_idx, band) -> tuple:
     shift = window_shift(quantity)
     zmax = min(MAX_DAMPING, DAMPING_ABOVE * float(np.median(true_damping(lam, quantity))))
     wk = None
-    added: list = []
+    added: list[float] = []
     start = lam.copy()
     for i0 in range(start.size):
         f0 = abs(start[i0]) / (2 * math.pi)
