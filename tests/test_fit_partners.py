@@ -186,3 +186,31 @@ def test_doctests():
 
     result = doctest.testmod(P)
     assert result.attempted >= 6 and result.failed == 0
+
+
+def test_split_pair_holds_a_pair_apart_and_not_one_mode():
+    from modaltool.fitting.partners import split_pair
+
+    lam = split_pair(F, _frf(PAIR), "accelerance", KEPT, 0, 125.6, band=(100.0, 150.0))
+    assert lam is not None
+    assert np.sort(np.abs(lam)) / (2 * math.pi) == pytest.approx([125.2, 125.6, 140.0], abs=0.01)
+    # one mode at 125.45 Hz: a second pole started at 125.6 Hz does not stay apart from it
+    one = [(125.45, 0.0045, [1.0, 0.5, -0.3]), (140.0, 0.004, [1.0, 0.7, 0.2])]
+    assert split_pair(F, _frf(one), "accelerance", KEPT, 0, 125.6, band=(100.0, 150.0)) is None
+    # a frequency outside the band
+    assert split_pair(F, _frf(PAIR), "accelerance", KEPT, 0, 125.6, band=(130.0, 150.0)) is None
+
+
+def test_near_two_frequencies_on_one_pole_split_it():
+    """``fit --near 125.2,125.6`` where the clustering gave one pole at 125.45 Hz: both asked
+    modes come back, each at its own frequency (not the 140 Hz mode for the second)."""
+    from modaltool.fitting.selection import _select
+    from modaltool.fitting.stabilisation import Cluster
+
+    clusters = [Cluster(p, [(n, p) for n in range(2, 40, 2)], np.ones(3, complex))
+                for p in KEPT]
+    lam, report, notes = _select(F, _frf(PAIR), "accelerance", clusters, n_modes=None,
+                                 near=[125.2, 125.6], shape_idx=None, band=(100.0, 150.0))
+    asked = np.sort(np.abs(lam[report])) / (2 * math.pi)
+    assert asked == pytest.approx([125.2, 125.6], abs=0.01)
+    assert notes["near_missing"] == []

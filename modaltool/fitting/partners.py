@@ -48,7 +48,7 @@ from modaltool.fitting.select import STRONG, noise_weights
 from modaltool.fitting.stabilisation import StabilisationDiagram, mac_rows
 from modaltool.model.modal import mpc, pole_from
 
-__all__ = ["twin_series", "residue_rotation", "close_partners", "SERIES_SHARE", "APART_LINES",
+__all__ = ["twin_series", "residue_rotation", "close_partners", "split_pair", "SERIES_SHARE", "APART_LINES",
            "MAX_ROTATION"]
 
 #: the share of a diagram's orders the second series must span
@@ -160,6 +160,75 @@ def residue_rotation(a: ArrayLike, b: ArrayLike) -> float:
     return min(d, 180.0 - d)
 
 
+def _refine_pair(f, Y, quantity, lam, i, p0, wk, *, band, zmax):
+    """The pole ``p0`` refined as a pair with the kept pole ``lam[i]``, the neighbouring poles
+    fixed, on the lines near the two: ``(pair, fixed, lines)``, or None when either pole
+    leaves its start (:func:`~.refine.wandered`), is unstable or over-damped (``zmax``), the two
+    end under :data:`APART_LINES` lines apart, the new one lies outside ``band`` or within
+    APART_LINES lines of a neighbour."""
+    df = line_spacing(f)
+    fr = np.abs(lam) / (2 * math.pi)
+    s = near_lines(f, np.array([p0, lam[i]]), quantity)
+    lo, hi = f[s][0], f[s][-1]
+    fixed = [j for j in range(lam.size) if j != i and lo - (hi - lo) <= fr[j] <= hi + (hi - lo)]
+    trial = np.concatenate([[p0, lam[i]], lam[fixed]])
+    pair = refine_poles(f[s], Y[:, s], trial, quantity, frf_weights=wk, free=[0, 1])[:2]
+    fp = np.abs(pair) / (2 * math.pi)
+    zp = true_damping(pair, quantity)
+    if (wandered(f, trial[:2], pair, quantity).any() or np.any(pair.real >= 0)
+            or np.any(zp <= 0) or np.any(zp > zmax)
+            or abs(fp[0] - fp[1]) < APART_LINES * df
+            or not band[0] <= fp[0] <= band[1]
+            or (fixed and np.min(np.abs(fr[fixed] - fp[0])) < APART_LINES * df)):
+        return None
+    return pair, fixed, s
+
+
+def split_pair(f: np.ndarray, Y: np.ndarray, quantity: Any, lam: np.ndarray, i: int,
+               f_hz: float, *, band: tuple[float, float]) -> np.ndarray | None:
+    """The kept pole ``lam[i]`` split into two at a frequency a person asked for (``fit --near``
+    with two frequencies that the one pole stands for): a pole started at ``f_hz`` with
+    ``lam[i]``'s damping, refined as a pair with it (:func:`_refine_pair`) and needed by its
+    own band (F ≥ 25, ≥ 5 noise levels: :func:`~.quality.local_share`). Returns the poles
+    with ``lam[i]`` replaced by its refined partner and the new pole appended (last), or None
+    when the data do not hold the pair apart. The shapes are not compared (the person asking
+    knows there are two modes); the modes asked for are judged by the quality model as any,
+    and its doubts are warned.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = np.arange(100.0, 150.0, 0.125)
+    >>> s = 2j * np.pi * f
+    >>> def acc(fz, z, shape):
+    ...     p = pole_from(fz, z)
+    ...     r = np.asarray(shape)[:, None] / (2j * p.imag)
+    ...     return s ** 2 * (r / (s - p) + np.conj(r) / (s - np.conj(p)))
+    >>> Y = acc(125.2, 0.003, [1.0, 0.5, -0.3]) + acc(125.6, 0.0036, [1.0, -0.6, 0.8])
+    >>> lam = split_pair(f, Y, "accelerance", np.array([pole_from(125.45, 0.0045)]), 0, 125.6,
+    ...                  band=(100.0, 150.0))
+    >>> [round(float(abs(p)) / (2 * np.pi), 2) for p in lam]
+    [125.2, 125.6]
+    """
+    if not band[0] <= f_hz <= band[1]:
+        return None
+    from modaltool.fitting.quality import LOCAL_F_MIN, SOFT_SNR, local_share
+
+    z = float(np.clip(true_damping(lam[i:i + 1], quantity)[0], 1e-4, MAX_DAMPING))
+    wk = noise_weights(f, Y, lam, quantity)
+    got = _refine_pair(f, Y, quantity, lam, i, pole_from(f_hz, z), wk, band=band,
+                       zmax=MAX_DAMPING)
+    if got is None:
+        return None
+    out = lam.copy()
+    out[i] = got[0][1]
+    out = np.append(out, got[0][0])
+    res = lsfd(f, Y, out, quantity).residues
+    F, snr = local_share(f, Y, out, quantity, wk, out.size - 1, res,
+                         shift=window_shift(quantity))
+    return out if F >= LOCAL_F_MIN and snr >= SOFT_SNR else None
+
+
 def close_partners(f: np.ndarray, Y: np.ndarray, quantity: Any, lam: np.ndarray,
                    diagrams: Sequence[StabilisationDiagram], *, shape_idx: Sequence[int] | None,
                    band: tuple[float, float]) -> tuple[np.ndarray, list[float]]:
@@ -209,22 +278,13 @@ def close_partners(f: np.ndarray, Y: np.ndarray, quantity: Any, lam: np.ndarray,
         rest = np.delete(fr, i)
         if rest.size and np.min(np.abs(rest - abs(p0) / (2 * math.pi))) < APART_LINES * df:
             continue  # another kept pole's
-        s = near_lines(f, np.array([p0, lam[i]]), quantity)
-        lo, hi = f[s][0], f[s][-1]
-        fixed = [j for j in range(lam.size)
-                 if j != i and lo - (hi - lo) <= fr[j] <= hi + (hi - lo)]
         if wk is None:
             wk = noise_weights(f, Y, lam, quantity)
-        trial = np.concatenate([[p0, lam[i]], lam[fixed]])
-        pair = refine_poles(f[s], Y[:, s], trial, quantity, frf_weights=wk, free=[0, 1])[:2]
-        fp = np.abs(pair) / (2 * math.pi)
-        zp = true_damping(pair, quantity)
-        if (wandered(f, trial[:2], pair, quantity).any() or np.any(pair.real >= 0)
-                or np.any(zp <= 0) or np.any(zp > zmax)
-                or abs(fp[0] - fp[1]) < APART_LINES * df
-                or not band[0] <= fp[0] <= band[1]
-                or (fixed and np.min(np.abs(fr[fixed] - fp[0])) < APART_LINES * df)):
+        got = _refine_pair(f, Y, quantity, lam, i, p0, wk, band=band, zmax=zmax)
+        if got is None:
             continue
+        pair, fixed, s = got
+        fp = np.abs(pair) / (2 * math.pi)
         r = lsfd(f[s], Y[:, s], np.concatenate([pair, lam[fixed]]), quantity).residues
         single = lsfd(f[s], Y[:, s], np.concatenate([[lam[i]], lam[fixed]]), quantity).residues[0]
         ra, rb = r[0][idx], r[1][idx]

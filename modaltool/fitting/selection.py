@@ -21,7 +21,7 @@ from modaltool.fitting.checks import (
 from modaltool.fitting.lsfd import lsfd, refine_poles
 from modaltool.fitting.mimo import participation
 from modaltool.fitting.orders import compress, default_max_order, multiband_clusters
-from modaltool.fitting.partners import close_partners
+from modaltool.fitting.partners import close_partners, split_pair
 from modaltool.fitting.picks import AUTOMATIC, automatic_picks, resolve_picks
 from modaltool.fitting.processing import MAX_DAMPING, true_damping, window_shift
 from modaltool.fitting.references import matrix_orders
@@ -115,6 +115,15 @@ def _select(f, Y, quantity, clusters, *, n_modes, near, shape_idx, band, dims=No
         fr = np.abs(lam) / (2 * math.pi)
         d = np.abs(fr - fn)
         taken = [i for _, i in chosen]
+        nearest = int(np.argmin(d)) if lam.size else -1
+        if nearest in taken and d[nearest] <= tol:
+            # two frequencies asked for where one pole stands (a close pair the clustering
+            # merged): the pole split into two, if the data hold the pair apart
+            split = split_pair(f, Y, quantity, lam, nearest, fn, band=band)
+            if split is not None:
+                lam = split
+                chosen.append((fn, lam.size - 1))
+                continue
         free = [i for i in np.argsort(d) if i not in taken and d[i] <= tol]
         if free:
             chosen.append((fn, int(free[0])))
