@@ -18,6 +18,7 @@ from modaltool.fitting.plscf import plscf
 from modaltool.fitting.processing import MAX_DAMPING, window_shift
 from modaltool.fitting.references import choose_references, matrix_orders
 from modaltool.fitting.stabilisation import (
+    SETTLED,
     StabilisationDiagram,
     cluster_poles,
     frequency_clusters,
@@ -48,8 +49,6 @@ def neighbours(a, b) -> bool:
 ORDER_CAP = 160
 #: the top fraction of a diagram's orders looked at for poles still converging
 TOP_FRACTION = 0.2
-#: the statuses of a track still converging: stable in frequency and in damping or shape
-STRONG = ("d", "v", "s")
 #: a track still converging is a mode when its peak is at least this fraction of the data
 TRACK_STRENGTH = 0.3
 #: ... and the diagram is still finding modes when this share of its clusters start late
@@ -106,7 +105,7 @@ def unconverged_tracks(diagram, clusters, f, Y) -> list:
     top = StabilisationDiagram(diagram.orders[-t:], diagram.poles[-t:], diagram.shapes[-t:],
                                diagram.status[-t:], diagram.criteria, diagram.band,
                                diagram.max_damping)
-    tracks = cluster_poles(top, min_orders=int(np.ceil(0.6 * t)), statuses=STRONG)
+    tracks = cluster_poles(top, min_orders=int(np.ceil(0.6 * t)), statuses=SETTLED)
     rows = Y.reshape(-1, Y.shape[-1])
     out = []
     for tr in tracks:

@@ -45,7 +45,7 @@ from modaltool.fitting.lsfd import lsfd, refine_poles
 from modaltool.fitting.processing import MAX_DAMPING, true_damping, window_shift
 from modaltool.fitting.refine import near_lines, wandered
 from modaltool.fitting.select import STRONG, noise_weights
-from modaltool.fitting.stabilisation import StabilisationDiagram, mac_rows
+from modaltool.fitting.stabilisation import SETTLED, StabilisationDiagram, mac_rows
 from modaltool.model.modal import mpc, pole_from
 
 __all__ = ["twin_series", "residue_rotation", "close_partners", "split_pair", "SERIES_SHARE", "APART_LINES",
@@ -60,8 +60,6 @@ MAX_ROTATION = 20.0
 #: the series' poles lie within this fraction of their median frequency (the clustering's
 #: neighbourhood)
 SERIES_TOL = 0.003
-#: statuses a series pole may have: stable in frequency and in damping or shape
-SERIES_STATUSES = ("s", "d", "v")
 #: a series is looked for within this fraction of the kept pole's frequency (at least
 #: WINDOW_LINES lines); farther, a second mode makes a cluster of its own
 WINDOW = 0.01
@@ -76,7 +74,7 @@ def twin_series(diagram: StabilisationDiagram, f0: float, df: float, *,
     """The second pole series beside the frequency ``f0`` in a stabilisation diagram, or None.
 
     At each order, of the poles within :data:`WINDOW` (at least :data:`WINDOW_LINES` lines) of
-    ``f0`` with a status in :data:`SERIES_STATUSES`, the one nearest ``f0`` is the kept pole's
+    ``f0`` with a status in :data:`~.stabilisation.SETTLED`, the one nearest ``f0`` is the kept pole's
     and the nearest of the others that lies :data:`APART_LINES` lines or more from it is the
     twin. The twins within :data:`SERIES_TOL` of their median frequency make the series, when
     they span ``share`` of the diagram's orders (at least 3).
@@ -115,7 +113,7 @@ def twin_series(diagram: StabilisationDiagram, f0: float, df: float, *,
     twins = []
     for lam, st in zip(diagram.poles, diagram.status, strict=True):
         fr = np.abs(lam) / (2 * math.pi)
-        idx = [i for i, s in enumerate(st) if s in SERIES_STATUSES and abs(fr[i] - f0) <= window]
+        idx = [i for i, s in enumerate(st) if s in SETTLED and abs(fr[i] - f0) <= window]
         if len(idx) < 2:
             continue
         own = min(idx, key=lambda i: abs(fr[i] - f0))
@@ -184,6 +182,24 @@ def _refine_pair(f, Y, quantity, lam, i, p0, wk, *, band, zmax):
     return pair, fixed, s
 
 
+def _with_pair(lam, i, pair) -> np.ndarray:
+    """``lam`` with ``lam[i]`` replaced by the kept pole's refined value (``pair[1]``) and the
+    partner (``pair[0]``) appended last."""
+    out = lam.copy()
+    out[i] = pair[1]
+    return np.append(out, pair[0])
+
+
+def _shares(f, Y, quantity, lam, wk, ks) -> list:
+    """``(F, snr)`` in its own band (:func:`~.quality.local_share`) of each pole ``lam[k]``,
+    ``k`` in ``ks``, with the residues of the whole fit."""
+    from modaltool.fitting.quality import local_share
+
+    res = lsfd(f, Y, lam, quantity).residues
+    return [local_share(f, Y, lam, quantity, wk, k, res, shift=window_shift(quantity))
+            for k in ks]
+
+
 def split_pair(f: np.ndarray, Y: np.ndarray, quantity: Any, lam: np.ndarray, i: int,
                f_hz: float, *, band: tuple[float, float]) -> np.ndarray | None:
     """The kept pole ``lam[i]`` split into two at a frequency a person asked for (``fit --near``
@@ -212,7 +228,7 @@ def split_pair(f: np.ndarray, Y: np.ndarray, quantity: Any, lam: np.ndarray, i: 
     """
     if not band[0] <= f_hz <= band[1]:
         return None
-    from modaltool.fitting.quality import LOCAL_F_MIN, SOFT_SNR, local_share
+    from modaltool.fitting.quality import LOCAL_F_MIN, SOFT_SNR
 
     z = float(np.clip(true_damping(lam[i:i + 1], quantity)[0], 1e-4, MAX_DAMPING))
     wk = noise_weights(f, Y, lam, quantity)
@@ -220,12 +236,8 @@ def split_pair(f: np.ndarray, Y: np.ndarray, quantity: Any, lam: np.ndarray, i: 
                        zmax=MAX_DAMPING)
     if got is None:
         return None
-    out = lam.copy()
-    out[i] = got[0][1]
-    out = np.append(out, got[0][0])
-    res = lsfd(f, Y, out, quantity).residues
-    F, snr = local_share(f, Y, out, quantity, wk, out.size - 1, res,
-                         shift=window_shift(quantity))
+    out = _with_pair(lam, i, got[0])
+    (F, snr), = _shares(f, Y, quantity, out, wk, [out.size - 1])
     return out if F >= LOCAL_F_MIN and snr >= SOFT_SNR else None
 
 
@@ -255,13 +267,12 @@ def close_partners(f: np.ndarray, Y: np.ndarray, quantity: Any, lam: np.ndarray,
     added : list of float
         The partners' frequencies, Hz.
     """
-    from modaltool.fitting.quality import DAMPING_ABOVE, LOCAL_F_MIN, SOFT_MPC, SOFT_SNR, local_share
+    from modaltool.fitting.quality import DAMPING_ABOVE, LOCAL_F_MIN, SOFT_MPC, SOFT_SNR
 
     idx = list(shape_idx) if shape_idx is not None else list(range(Y.shape[0]))
     if lam.size == 0 or len(idx) < 2 or not diagrams:
         return lam, []
     df = line_spacing(f)
-    shift = window_shift(quantity)
     zmax = min(MAX_DAMPING, DAMPING_ABOVE * float(np.median(true_damping(lam, quantity))))
     wk = None
     added: list[float] = []
@@ -290,12 +301,8 @@ def close_partners(f: np.ndarray, Y: np.ndarray, quantity: Any, lam: np.ndarray,
         ra, rb = r[0][idx], r[1][idx]
         if max(residue_rotation(ra, single[idx]), residue_rotation(rb, single[idx])) > MAX_ROTATION:
             continue
-        cand = lam.copy()
-        cand[i] = pair[1]
-        cand = np.append(cand, pair[0])
-        res = lsfd(f, Y, cand, quantity).residues
-        F, snr = local_share(f, Y, cand, quantity, wk, cand.size - 1, res, shift=shift)
-        F_b, snr_b = local_share(f, Y, cand, quantity, wk, i, res, shift=shift)
+        cand = _with_pair(lam, i, pair)
+        (F, snr), (F_b, snr_b) = _shares(f, Y, quantity, cand, wk, [cand.size - 1, i])
         if not (F >= LOCAL_F_MIN and snr >= SOFT_SNR):
             continue
         # a complex shape is doubtful unless the band needs the pole ten times over (a roving

@@ -23,7 +23,7 @@ import numpy as np
 
 __all__ = ["StabilisationDiagram", "stabilisation_diagram", "cluster_poles", "Cluster",
            "frequency_clusters",
-           "write_stabilisation_csv", "CRITERIA", "mac_rows"]
+           "write_stabilisation_csv", "CRITERIA", "SETTLED", "mac_rows"]
 
 #: default stability criteria
 CRITERIA = {"frequency": 0.01, "damping": 0.05, "mac": 0.98}
@@ -188,6 +188,24 @@ class Cluster:
         return out
 
 
+#: the statuses of a pole stable in frequency and in damping or shape (or all three)
+SETTLED = ("s", "d", "v")
+
+
+def _poles_with(diagram: StabilisationDiagram, statuses) -> tuple:
+    """The diagram's poles whose status is one of ``statuses``: their values (rad/s), the
+    index of their order, and their shapes (a list)."""
+    lam, ordk, shapes = [], [], []
+    for k, (poles, st, sh) in enumerate(zip(diagram.poles, diagram.status, diagram.shapes,
+                                            strict=True)):
+        for i, s in enumerate(st):
+            if s in statuses:
+                lam.append(poles[i])
+                ordk.append(k)
+                shapes.append(sh[i])
+    return np.array(lam, complex), np.array(ordk, int), shapes
+
+
 def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = None,
                   statuses=("s",), rel_tol: float = 0.003, damping_tol: float = 0.25,
                   shape_mac: float | None = None, repeated_tol: float = 0.1) -> list:
@@ -217,18 +235,9 @@ def cluster_poles(diagram: StabilisationDiagram, *, min_orders: int | None = Non
     n_ord = len(diagram.orders)
     if min_orders is None:
         min_orders = max(3, int(math.ceil(0.15 * n_ord)))
-    lam_l, ord_l, sh_l = [], [], []
-    i: int | np.integer  # a position (enumerate), then an array index (flatnonzero)
-    for k, (lam, st, sh) in enumerate(zip(diagram.poles, diagram.status, diagram.shapes, strict=True)):
-        for i, s in enumerate(st):
-            if s in statuses:
-                lam_l.append(lam[i])
-                ord_l.append(k)
-                sh_l.append(sh[i])
-    if not lam_l:
+    lam, ordk, sh_l = _poles_with(diagram, statuses)
+    if not lam.size:
         return []
-    lam = np.array(lam_l)
-    ordk = np.array(ord_l)
     zeta = -lam.real / np.abs(lam)
     radius = np.maximum(rel_tol, damping_tol * zeta) * np.abs(lam)
     dist = np.abs(lam[:, None] - lam[None, :])
@@ -324,19 +333,10 @@ def frequency_clusters(diagram: StabilisationDiagram, *, share: float = FREQUENC
     >>> [(round(c.frequency_hz, 2), c.n_orders) for c in frequency_clusters(d)]
     [(100.12, 9)]
     """
-    lam_l, ord_l, sh_l = [], [], []
-    for k, (lam, st, sh) in enumerate(zip(diagram.poles, diagram.status, diagram.shapes,
-                                          strict=True)):
-        for i, s in enumerate(st):
-            if s in ("s", "d", "v", "f"):
-                lam_l.append(lam[i])
-                ord_l.append(k)
-                sh_l.append(sh[i])
+    lam, ordk, sh_l = _poles_with(diagram, (*SETTLED, "f"))
     need = max(3, int(math.ceil(share * len(diagram.orders))))
-    if len(lam_l) < need:
+    if lam.size < need:
         return []
-    lam = np.array(lam_l)
-    ordk = np.array(ord_l)
     wn = np.abs(lam)
     # sorted by frequency, each pole's neighbourhood is a run of the sorted poles: the orders
     # it holds are counted from per-order running sums (cost linear in the poles per cluster)
